@@ -1,0 +1,67 @@
+"""Eqs. 3 and 4: every field's task-space terms into one joint-space model."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from newtonapf.fields.field import Terms
+
+
+@dataclass(frozen=True)
+class Model:
+    """The local quadratic model of the potential at one configuration.
+
+    The Hessian is kept factored as ``H = B^T (D B)`` (plus the optional curvature term),
+    where B stacks every active task Jacobian and D is block-diagonal with the task
+    Hessians. Its rank is at most K, which is usually far below nq; the Newton step uses
+    that (see :mod:`newtonapf.solver.newton`).
+
+    Attributes:
+        value: Total potential [J].
+        g: (nq,) joint-space gradient, ``sum J^T grad u`` (eq. 4).
+        rows: (K, nq) stacked task Jacobians B.
+        drows: (K, nq) the same rows premultiplied by their task Hessians, D B.
+        curvature: (nq, nq) arm-curvature term, or None for the paper's Hessian.
+    """
+
+    value: float
+    g: np.ndarray
+    rows: np.ndarray
+    drows: np.ndarray
+    curvature: np.ndarray | None = None
+
+    @property
+    def hessian(self) -> np.ndarray:
+        """(nq, nq) ``sum J^T hess u J`` (eq. 3), plus the curvature term if present."""
+        h = self.rows.T @ self.drows
+        h = 0.5 * (h + h.T)
+        return h if self.curvature is None else h + self.curvature
+
+
+def assemble(terms: list[Terms], nq: int, full: bool = False) -> Model:
+    """Sum fields' contributions into g and the factored H.
+
+    Args:
+        terms: Contributions of the fields with active control points.
+        nq: Number of joints.
+        full: Whether the terms carry curvature, to be added to H.
+    """
+    g = np.zeros(nq)
+    rows, drows = [], []
+    value = 0.0
+    curvature = np.zeros((nq, nq)) if full else None
+    for t in terms:
+        value += t.value
+        g += np.einsum("mkn,mk->n", t.jac, t.grad)
+        rows.append(t.jac.reshape(-1, nq))
+        drows.append(np.matmul(t.hess, t.jac).reshape(-1, nq))
+        if full and t.curvature is not None:
+            curvature += t.curvature
+    if rows:
+        b = rows[0] if len(rows) == 1 else np.concatenate(rows)
+        db = drows[0] if len(drows) == 1 else np.concatenate(drows)
+    else:
+        b = db = np.zeros((0, nq))
+    return Model(value, g, b, db, curvature)

@@ -1,0 +1,94 @@
+"""Scalar repulsion profiles u(rho): zero beyond rho1, infinite at rho0.
+
+Three profiles, each with its value and first two derivatives in closed form:
+
+- ``paper``: eq. 6 of Safeea et al., ``k (1/(rho - rho0) - 1/(rho1 - rho0))``. Continuous
+  at rho1, but its slope jumps there by ``k / (rho1 - rho0)^2``.
+- ``paper_c1``: eq. 6 plus ``k (rho - rho1) / (rho1 - rho0)^2``, which cancels that jump,
+  so the potential is C1 everywhere. Same k, rho0 and rho1 as ``paper``.
+- ``khatib``: Khatib's original ``0.5 k (1/(rho - rho0) - 1/(rho1 - rho0))^2``, also C1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from newtonapf.errors import InputError, UnknownNameError
+
+PROFILES = ("paper", "paper_c1", "khatib")
+
+
+@dataclass(frozen=True)
+class Barrier:
+    """A repulsion profile.
+
+    Attributes:
+        rho0: Forbidden distance [m] (or [rad] for joint limits).
+        rho1: Influence distance [m] (or [rad]); ``rho1 > rho0``.
+        gain: k_rep [J m] for ``paper``/``paper_c1``, eta [J m^2] for ``khatib``.
+        profile: One of ``paper``, ``paper_c1``, ``khatib``.
+        name: Key prefix used in error messages.
+    """
+
+    rho0: float
+    rho1: float
+    gain: float
+    profile: str = "paper_c1"
+    name: str = "field"
+
+    def __post_init__(self) -> None:
+        for key in ("rho0", "rho1", "gain"):
+            v = getattr(self, key)
+            if not np.isfinite(v):
+                raise InputError(f"{self.name}.{key}", f"must be a finite number, got {v}")
+        if self.rho0 < 0:
+            raise InputError(f"{self.name}.rho0", f"must be >= 0, got {self.rho0}")
+        if self.rho1 <= self.rho0:
+            raise InputError(
+                f"{self.name}.rho1", f"must be greater than rho0 = {self.rho0}, got {self.rho1}"
+            )
+        if self.gain <= 0:
+            raise InputError(f"{self.name}.gain", f"must be > 0, got {self.gain}")
+        if self.profile not in PROFILES:
+            raise UnknownNameError(f"{self.name}.repulsion", self.profile, PROFILES)
+
+    def value(self, rho: np.ndarray) -> np.ndarray:
+        """u(rho), elementwise; 0 at or beyond rho1 and +inf at or inside rho0."""
+        rho = np.asarray(rho, dtype=float)
+        out = np.zeros_like(rho)
+        inside = rho < self.rho1
+        if inside.any():
+            out[inside] = self._eval(rho[inside])[0]
+        return out
+
+    def derivatives(self, rho: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(u, du/drho, d2u/drho2) for ``rho0 < rho < rho1``, elementwise.
+
+        Callers pass only pairs within the influence distance; the engine never lets a
+        pair reach rho0.
+        """
+        return self._eval(np.asarray(rho, dtype=float))
+
+    def _eval(self, rho: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        k, r0, r1 = self.gain, self.rho0, self.rho1
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = np.where(rho > r0, rho - r0, np.nan)
+            inv = 1.0 / x
+            c = 1.0 / (r1 - r0)
+            if self.profile == "khatib":
+                a = inv - c
+                u = 0.5 * k * a * a
+                du = -k * a * inv * inv
+                d2u = k * inv**3 * (inv + 2.0 * a)
+            else:
+                u = k * (inv - c)
+                du = -k * inv * inv
+                d2u = 2.0 * k * inv**3
+                if self.profile == "paper_c1":
+                    u = u + k * c * c * (rho - r1)
+                    du = du + k * c * c
+        # At or inside rho0 the potential is infinite: no finite step may go there.
+        u = np.where(rho > r0, u, np.inf)
+        return u, du, d2u

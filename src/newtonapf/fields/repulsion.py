@@ -1,0 +1,39 @@
+"""Eq. 6: repulsion of each link from each obstacle, at the link's closest point."""
+
+from __future__ import annotations
+
+from newtonapf.fields.barrier import Barrier
+from newtonapf.fields.field import Field, Terms, distance_terms
+from newtonapf.geometry.proximity import Proximity
+from newtonapf.kinematics.base import RobotState
+
+
+class ObstacleRepulsion(Field):
+    """``sum_(i,j) u(rho_ij)`` over link/obstacle pairs, with u a :class:`Barrier`.
+
+    Args:
+        barrier: The profile, with rho0 and rho1 in metres.
+    """
+
+    def __init__(self, barrier: Barrier) -> None:
+        self.barrier = barrier
+        self.reach = barrier.rho1
+
+    def value(self, state: RobotState, prox: Proximity) -> float:
+        """See :meth:`Field.value`."""
+        rho = prox.obstacle_rho
+        near = rho[rho < self.barrier.rho1]
+        return float(self.barrier.value(near).sum()) if near.size else 0.0
+
+    def terms(self, state: RobotState, prox: Proximity, full: bool = False) -> Terms | None:
+        """See :meth:`Field.terms`."""
+        c = prox.obstacle
+        keep = c.rho < self.barrier.rho1
+        if not keep.any():
+            return None
+        if not keep.all():
+            c = c.take(keep)
+        u, du, d2u = self.barrier.derivatives(c.rho)
+        return distance_terms(state, c, u, du, d2u, full)
+
+

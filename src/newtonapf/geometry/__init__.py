@@ -1,0 +1,1 @@
+"""Exact distances between link capsules, obstacles and other links."""

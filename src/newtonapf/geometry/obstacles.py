@@ -1,0 +1,108 @@
+"""Obstacles. Each kind computes its surface distance to every link capsule."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from newtonapf.errors import InputError
+from newtonapf.geometry.contacts import Contacts
+from newtonapf.geometry.segments import closest_on_segments_to_points
+
+
+class ObstacleSet(ABC):
+    """A group of obstacles of one kind.
+
+    Attributes:
+        count: Number of obstacles M in the group.
+    """
+
+    count: int
+
+    @abstractmethod
+    def distances(self, seg_a: np.ndarray, seg_b: np.ndarray, radii: np.ndarray) -> np.ndarray:
+        """(L, M) surface distance of every link capsule to every obstacle [m].
+
+        Args:
+            seg_a: (L, d) capsule axis starts [m].
+            seg_b: (L, d) capsule axis ends [m].
+            radii: (L,) capsule radii [m].
+        """
+
+    @abstractmethod
+    def contacts(
+        self,
+        seg_a: np.ndarray,
+        seg_b: np.ndarray,
+        radii: np.ndarray,
+        reach: float,
+        offset: int,
+    ) -> tuple[np.ndarray, Contacts]:
+        """Distances of all pairs, and the closest points of pairs nearer than ``reach``.
+
+        Args:
+            seg_a: (L, d) capsule axis starts [m].
+            seg_b: (L, d) capsule axis ends [m].
+            radii: (L,) capsule radii [m].
+            reach: Pairs with ``rho < reach`` [m] get closest points.
+            offset: Index of this group's first obstacle in the world.
+
+        Returns:
+            rho: (L, M) surface distances [m].
+            contacts: The pairs within reach.
+        """
+
+
+class Spheres(ObstacleSet):
+    """Spheres (circles in 2-D), including points of radius 0.
+
+    Args:
+        centers: (M, d) centres [m].
+        radii: (M,) radii [m], >= 0.
+
+    Raises:
+        InputError: On non-finite values or a negative radius.
+    """
+
+    def __init__(self, centers: np.ndarray, radii: np.ndarray) -> None:
+        centers = np.atleast_2d(np.asarray(centers, dtype=float))
+        radii = np.broadcast_to(np.asarray(radii, dtype=float), (centers.shape[0],)).copy()
+        if not np.all(np.isfinite(centers)):
+            raise InputError("obstacles.center", "must be finite numbers [m]")
+        if not np.all(np.isfinite(radii)) or np.any(radii < 0):
+            raise InputError("obstacles.radius", "must be finite and >= 0 [m]")
+        self.centers = centers
+        self.radii = radii
+        self.count = centers.shape[0]
+
+    def _axis(self, seg_a, seg_b, radii):
+        _, p = closest_on_segments_to_points(seg_a, seg_b, self.centers)
+        diff = p - self.centers[None, :, :]
+        s = np.sqrt(np.einsum("lmd,lmd->lm", diff, diff))
+        rho = s - radii[:, None] - self.radii[None, :]
+        return p, diff, s, rho
+
+    def distances(self, seg_a, seg_b, radii):
+        """See :meth:`ObstacleSet.distances`."""
+        return self._axis(seg_a, seg_b, radii)[3]
+
+    def contacts(self, seg_a, seg_b, radii, reach, offset):
+        """See :meth:`ObstacleSet.contacts`."""
+        p, diff, s, rho = self._axis(seg_a, seg_b, radii)
+        li, oi = np.nonzero(rho < reach)
+        if li.size == 0:
+            return rho, Contacts.empty(seg_a.shape[1])
+        si = s[li, oi]
+        # s > 0 wherever rho > rho0 >= 0 or radii > 0; guard the exact-touch case only.
+        safe = np.maximum(si, 1e-300)
+        return rho, Contacts(
+            link=li,
+            point=p[li, oi],
+            other_point=self.centers[oi],
+            normal=diff[li, oi] / safe[:, None],
+            rho=rho[li, oi],
+            kappa=1.0 / safe,
+            other_link=np.full(li.size, -1),
+            obstacle=oi + offset,
+        )

@@ -1,0 +1,110 @@
+"""All distances the engine needs at one configuration, computed once."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from newtonapf.geometry.contacts import Contacts
+from newtonapf.geometry.obstacles import ObstacleSet
+from newtonapf.geometry.segments import closest_between_segments
+from newtonapf.kinematics.base import Robot, RobotState
+
+
+@dataclass(frozen=True)
+class Proximity:
+    """Distances at one configuration.
+
+    Attributes:
+        obstacle_rho: (L, M) surface distance of every link to every obstacle [m].
+        obstacle: Link/obstacle pairs within the obstacle influence distance.
+        self_rho: (P,) surface distance of every self-collision pair [m]; a lower bound
+            (never an over-estimate) for pairs the broad phase found far apart.
+        self_contacts: Self-collision pairs within the self-collision influence distance.
+    """
+
+    obstacle_rho: np.ndarray
+    obstacle: Contacts
+    self_rho: np.ndarray
+    self_contacts: Contacts
+
+
+class World:
+    """The robot's surroundings: obstacle groups and the self-collision pairs.
+
+    Args:
+        robot: The robot.
+        obstacles: Obstacle groups.
+        self_collision: Whether link pairs are checked against each other.
+    """
+
+    def __init__(
+        self, robot: Robot, obstacles: list[ObstacleSet], self_collision: bool = True
+    ) -> None:
+        self.robot = robot
+        self.obstacles = list(obstacles)
+        self.n_obstacles = sum(o.count for o in self.obstacles)
+        pairs = robot.self_pairs if self_collision else np.zeros((0, 2), dtype=int)
+        self.pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
+
+    def proximity(self, state: RobotState, reach: float, self_reach: float) -> Proximity:
+        """Distances at ``state``; closest points only for pairs within reach.
+
+        Args:
+            state: The robot at one configuration.
+            reach: Obstacle pairs with ``rho < reach`` [m] get closest points.
+            self_reach: Self pairs with ``rho < self_reach`` [m] get closest points.
+        """
+        radii = self.robot.radii
+        dim = state.seg_a.shape[1]
+        rhos, parts, offset = [], [], 0
+        for group in self.obstacles:
+            rho, c = group.contacts(state.seg_a, state.seg_b, radii, reach, offset)
+            rhos.append(rho)
+            parts.append(c)
+            offset += group.count
+        if rhos:
+            obstacle_rho = rhos[0] if len(rhos) == 1 else np.concatenate(rhos, axis=1)
+        else:
+            obstacle_rho = np.zeros((radii.shape[0], 0))
+        self_rho, self_contacts = self._self(state, self_reach)
+        return Proximity(
+            obstacle_rho, Contacts.concatenate(parts, dim), self_rho, self_contacts
+        )
+
+    def _self(self, state: RobotState, reach: float) -> tuple[np.ndarray, Contacts]:
+        dim = state.seg_a.shape[1]
+        if self.pairs.shape[0] == 0:
+            return np.zeros(0), Contacts.empty(dim)
+        a, b = state.seg_a, state.seg_b
+        radii = self.robot.radii
+        mid = 0.5 * (a + b)
+        bound = 0.5 * np.linalg.norm(b - a, axis=1) + radii
+        i, j = self.pairs[:, 0], self.pairs[:, 1]
+        dm = mid[i] - mid[j]
+        # Bounding-sphere lower bound; only pairs that might be within reach get the
+        # exact segment/segment test.
+        lower = np.sqrt(np.einsum("pd,pd->p", dm, dm)) - bound[i] - bound[j]
+        rho = lower.copy()
+        near = np.nonzero(lower < reach)[0]
+        if near.size == 0:
+            return rho, Contacts.empty(dim)
+        ii, jj = i[near], j[near]
+        _, _, p1, p2 = closest_between_segments(a[ii], b[ii], a[jj], b[jj])
+        diff = p1 - p2
+        s = np.sqrt(np.einsum("pd,pd->p", diff, diff))
+        rho[near] = s - radii[ii] - radii[jj]
+        act = rho[near] < reach
+        safe = np.maximum(s[act], 1e-300)
+        contacts = Contacts(
+            link=ii[act],
+            point=p1[act],
+            other_point=p2[act],
+            normal=diff[act] / safe[:, None],
+            rho=rho[near][act],
+            kappa=1.0 / safe,
+            other_link=jj[act],
+            obstacle=np.full(int(act.sum()), -1),
+        )
+        return rho, contacts

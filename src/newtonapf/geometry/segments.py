@@ -1,0 +1,84 @@
+"""Vectorised closest points between segments and points, in 2-D or 3-D.
+
+A link is the segment ``[a, b]`` (its capsule's axis); radii are handled by the
+callers, which subtract them from the axis distance. All functions broadcast over
+leading axes and never loop in Python.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_EPS = 1e-12
+
+
+def closest_on_segments_to_points(
+    a: np.ndarray, b: np.ndarray, c: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Closest point of every segment to every point.
+
+    Args:
+        a: (L, d) segment starts [m].
+        b: (L, d) segment ends [m].
+        c: (M, d) points [m].
+
+    Returns:
+        t: (L, M) parameter in [0, 1] of the closest point, ``p = a + t (b - a)``.
+        p: (L, M, d) closest points on the segments [m].
+    """
+    ab = b - a
+    den = np.einsum("ld,ld->l", ab, ab)
+    ac = c[None, :, :] - a[:, None, :]
+    num = np.einsum("lmd,ld->lm", ac, ab)
+    # A zero-length segment is a point: t = 0 there.
+    t = np.clip(num / np.maximum(den, _EPS)[:, None], 0.0, 1.0)
+    p = a[:, None, :] + t[:, :, None] * ab[:, None, :]
+    return t, p
+
+
+def closest_between_segments(
+    a1: np.ndarray, b1: np.ndarray, a2: np.ndarray, b2: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Closest points between pairs of segments, pair by pair.
+
+    Exact for parallel, degenerate and intersecting segments (the distance is then 0).
+
+    Args:
+        a1: (P, d) starts of the first segments [m].
+        b1: (P, d) ends of the first segments [m].
+        a2: (P, d) starts of the second segments [m].
+        b2: (P, d) ends of the second segments [m].
+
+    Returns:
+        s: (P,) parameters on the first segments, in [0, 1].
+        t: (P,) parameters on the second segments, in [0, 1].
+        p1: (P, d) closest points on the first segments [m].
+        p2: (P, d) closest points on the second segments [m].
+    """
+    d1 = b1 - a1
+    d2 = b2 - a2
+    r = a1 - a2
+    aa = np.einsum("pd,pd->p", d1, d1)
+    ee = np.einsum("pd,pd->p", d2, d2)
+    f = np.einsum("pd,pd->p", d2, r)
+    c = np.einsum("pd,pd->p", d1, r)
+    bb = np.einsum("pd,pd->p", d1, d2)
+    denom = aa * ee - bb * bb
+    # Unconstrained minimiser along segment 1. Parallel segments: any s is as good, take
+    # 0. A degenerate second segment is a point: project onto segment 1.
+    general = denom > _EPS * np.maximum(aa * ee, _EPS)
+    s = np.where(general, (bb * f - c * ee) / np.where(general, denom, 1.0), 0.0)
+    s = np.where(ee > _EPS, s, -c / np.maximum(aa, _EPS))
+    s = np.where(aa > _EPS, np.clip(s, 0.0, 1.0), 0.0)
+    # Best t for that s, then clamp t and recompute s for the clamped t.
+    t = np.where(ee > _EPS, (bb * s + f) / np.maximum(ee, _EPS), 0.0)
+    t_clamped = np.clip(t, 0.0, 1.0)
+    s = np.where(
+        (t != t_clamped) & (aa > _EPS),
+        np.clip((bb * t_clamped - c) / np.maximum(aa, _EPS), 0.0, 1.0),
+        s,
+    )
+    t = t_clamped
+    p1 = a1 + s[:, None] * d1
+    p2 = a2 + t[:, None] * d2
+    return s, t, p1, p2

@@ -1,0 +1,113 @@
+"""The robot interface that fields, geometry and solvers are written against.
+
+A robot is a kinematic tree of ``nq`` joints whose bodies are covered by ``L`` capsules
+("links"). A :class:`RobotState` is the robot at one configuration: it computes forward
+kinematics once and answers every question the engine asks at that configuration.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+
+class RobotState(ABC):
+    """The robot at one configuration; ``q`` is read-only.
+
+    Attributes:
+        q: (nq,) joint configuration [rad].
+        seg_a: (L, d) world start point of each link capsule's axis [m].
+        seg_b: (L, d) world end point of each link capsule's axis [m].
+        p_world_ee: (d,) world position of the end effector (goal frame) [m].
+    """
+
+    q: np.ndarray
+    seg_a: np.ndarray
+    seg_b: np.ndarray
+    p_world_ee: np.ndarray
+
+    @abstractmethod
+    def point_jacobians(self, links: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """Position Jacobians of points rigidly attached to links.
+
+        Args:
+            links: (m,) index of the link each point belongs to.
+            points: (m, d) world positions of the points [m].
+
+        Returns:
+            (m, d, nq) Jacobians, ``dp/dq`` [m/rad].
+        """
+
+    @abstractmethod
+    def point_curvature(
+        self, links: np.ndarray, points: np.ndarray, forces: np.ndarray
+    ) -> np.ndarray:
+        """Arm-curvature term ``sum_m f_m . d2 p_m / dq2`` for points fixed on links.
+
+        This is the part of the true joint-space Hessian that eq. 3 of the paper leaves
+        out: ``d/dq (J^T f) = J^T (df/dp) J + point_curvature``.
+
+        Args:
+            links: (m,) link index of each point.
+            points: (m, d) world positions [m].
+            forces: (m, d) Cartesian gradients at the points [J/m].
+
+        Returns:
+            (nq, nq) symmetric matrix [J/rad^2].
+        """
+
+    @abstractmethod
+    def ee_jacobian(self) -> np.ndarray:
+        """(d, nq) position Jacobian of the end effector [m/rad]."""
+
+    @abstractmethod
+    def ee_curvature(self, force: np.ndarray) -> np.ndarray:
+        """(nq, nq) ``force . d2 p_ee / dq2`` for a (d,) gradient at the end effector."""
+
+
+class Robot(ABC):
+    """A kinematic model with capsule links.
+
+    Attributes:
+        nq: Number of joints.
+        dim: Workspace dimension, 2 or 3.
+        radii: (L,) capsule radius of each link [m].
+        lower: (nq,) lower joint limits [rad], ``-inf`` where there is none.
+        upper: (nq,) upper joint limits [rad], ``+inf`` where there is none.
+        self_pairs: (P, 2) link pairs checked for self-collision (non-adjacent, not
+            allowed to touch).
+    """
+
+    nq: int
+    dim: int
+    radii: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    self_pairs: np.ndarray
+
+    @property
+    def n_links(self) -> int:
+        """Number of link capsules ``L``."""
+        return int(self.radii.shape[0])
+
+    @property
+    def has_limits(self) -> bool:
+        """Whether any joint has a finite limit."""
+        return bool(np.isfinite(self.lower).any() or np.isfinite(self.upper).any())
+
+    @abstractmethod
+    def state(self, q: np.ndarray) -> RobotState:
+        """Forward kinematics at ``q`` (nq,) [rad]."""
+
+    @abstractmethod
+    def motion_bound(self, dq: np.ndarray) -> np.ndarray:
+        """Bound on how far each link can move along the joint path ``q + t dq``.
+
+        Args:
+            dq: (nq,) joint displacement [rad], travelled for ``t`` in [0, 1].
+
+        Returns:
+            (L,) upper bound on the displacement of any point of each link's axis [m],
+            valid from any start configuration.
+        """

@@ -1,0 +1,154 @@
+"""Planar serial chains of revolute joints, of any length."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from newtonapf.errors import InputError
+from newtonapf.kinematics.base import Robot, RobotState
+
+
+def _perp(v: np.ndarray) -> np.ndarray:
+    """Rotate vectors (..., 2) by +90 degrees: ``z x v``."""
+    return np.stack((-v[..., 1], v[..., 0]), axis=-1)
+
+
+class PlanarState(RobotState):
+    """A :class:`PlanarChain` at one configuration.
+
+    Attributes:
+        p_world_joints: (N + 1, 2) joint positions, base first, end effector last [m].
+    """
+
+    def __init__(self, chain: PlanarChain, q: np.ndarray) -> None:
+        q = np.array(q, dtype=float)
+        q.setflags(write=False)
+        self.q = q
+        theta = np.cumsum(q)
+        steps = chain.link_lengths[:, None] * np.stack((np.cos(theta), np.sin(theta)), axis=1)
+        joints = np.empty((chain.nq + 1, 2))
+        joints[0] = chain.base
+        np.cumsum(steps, axis=0, out=joints[1:])
+        joints[1:] += chain.base
+        joints.setflags(write=False)
+        self.p_world_joints = joints
+        self.seg_a = joints[:-1]
+        self.seg_b = joints[1:]
+        self.p_world_ee = joints[-1]
+        self._nq = chain.nq
+
+    def point_jacobians(self, links: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """See :meth:`RobotState.point_jacobians`; column k is ``z x (p - o_k)``."""
+        r = points[:, :, None] - self.seg_a.T[None, :, :]  # (m, 2, N)
+        jac = np.stack((-r[:, 1], r[:, 0]), axis=1)
+        # Joint k moves link i only when k <= i.
+        jac *= (np.arange(self._nq)[None, :] <= links[:, None])[:, None, :]
+        return jac
+
+    def point_curvature(
+        self, links: np.ndarray, points: np.ndarray, forces: np.ndarray
+    ) -> np.ndarray:
+        """See :meth:`RobotState.point_curvature`.
+
+        For a planar chain ``d2p/dq_k dq_l = -(p - o_max(k, l))`` when both joints move the
+        point, so the term is ``w[max(k, l)]`` with ``w_j = -sum_m f_m . (p_m - o_j)``.
+        """
+        r = points[:, None, :] - self.seg_a[None, :, :]  # (m, N, 2)
+        w = -np.einsum("mnd,md->mn", r, forces)
+        w *= np.arange(self._nq)[None, :] <= links[:, None]
+        idx = np.arange(self._nq)
+        return w.sum(axis=0)[np.maximum.outer(idx, idx)]
+
+    def ee_jacobian(self) -> np.ndarray:
+        """See :meth:`RobotState.ee_jacobian`."""
+        return _perp(self.p_world_ee[None, :] - self.seg_a).T
+
+    def ee_curvature(self, force: np.ndarray) -> np.ndarray:
+        """See :meth:`RobotState.ee_curvature`."""
+        return self.point_curvature(
+            np.array([self._nq - 1]), self.p_world_ee[None], np.asarray(force)[None]
+        )
+
+
+class PlanarChain(Robot):
+    """A planar serial chain of N revolute joints.
+
+    Joint angle ``q_i`` is measured from the previous link, ``q_1`` from the world x axis,
+    counter-clockwise positive. Upright is ``q = (pi/2, 0, ..., 0)``.
+
+    Args:
+        link_lengths: One length for every link, or (N,) lengths [m].
+        n_links: Number of links N; required when ``link_lengths`` is a scalar.
+        base: (2,) world position of joint 1 [m].
+        link_radius: Capsule radius of every link, or (N,) radii [m]; 0 is a segment.
+        lower: Optional (N,) lower joint limits [rad].
+        upper: Optional (N,) upper joint limits [rad].
+
+    Raises:
+        InputError: On a non-positive length, a negative radius, N < 2, non-finite input,
+            or inconsistent limits.
+    """
+
+    dim = 2
+
+    def __init__(
+        self,
+        link_lengths: float | np.ndarray,
+        n_links: int | None = None,
+        base: np.ndarray | tuple[float, float] = (0.0, 0.0),
+        link_radius: float | np.ndarray = 0.0,
+        lower: np.ndarray | None = None,
+        upper: np.ndarray | None = None,
+    ) -> None:
+        lengths = np.atleast_1d(np.asarray(link_lengths, dtype=float))
+        if lengths.size == 1 and n_links is not None:
+            lengths = np.full(n_links, lengths[0])
+        if n_links is not None and lengths.size != n_links:
+            raise InputError("robot.link_length", f"has {lengths.size} entries, expected {n_links}")
+        if lengths.size < 2:
+            raise InputError("robot.links", f"must be at least 2, got {lengths.size}")
+        if not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
+            raise InputError("robot.link_length", "every length must be finite and > 0 [m]")
+        nq = lengths.size
+        base_arr = np.asarray(base, dtype=float)
+        if base_arr.shape != (2,) or not np.all(np.isfinite(base_arr)):
+            raise InputError("robot.base", "must be 2 finite numbers [m]")
+        radii = np.broadcast_to(np.asarray(link_radius, dtype=float), (nq,)).copy()
+        if not np.all(np.isfinite(radii)) or np.any(radii < 0):
+            raise InputError("robot.link_radius", "must be finite and >= 0 [m]")
+        lo = np.full(nq, -np.inf) if lower is None else np.asarray(lower, dtype=float)
+        hi = np.full(nq, np.inf) if upper is None else np.asarray(upper, dtype=float)
+        for name, arr in (("robot.lower", lo), ("robot.upper", hi)):
+            if arr.shape != (nq,) or np.any(np.isnan(arr)):
+                raise InputError(name, f"must be {nq} numbers [rad]")
+        if np.any(lo >= hi):
+            raise InputError("robot.lower", "every lower limit must be below its upper limit")
+        self.link_lengths = lengths
+        self.nq = nq
+        self.base = base_arr
+        self.radii = radii
+        self.lower = lo
+        self.upper = hi
+        # Cumulative reach: _reach[k] = total length from joint k to the tip.
+        self._cum = np.concatenate(([0.0], np.cumsum(lengths)))
+        i, j = np.triu_indices(nq, k=2)
+        self.self_pairs = np.stack((i, j), axis=1)
+
+    def upright(self) -> np.ndarray:
+        """(N,) the stretched upright configuration ``(pi/2, 0, ..., 0)`` [rad]."""
+        q = np.zeros(self.nq)
+        q[0] = np.pi / 2
+        return q
+
+    def state(self, q: np.ndarray) -> PlanarState:
+        """See :meth:`Robot.state`."""
+        return PlanarState(self, q)
+
+    def motion_bound(self, dq: np.ndarray) -> np.ndarray:
+        """See :meth:`Robot.motion_bound`.
+
+        A point of link i is at most ``S_(i+1) - S_k`` from joint k, where S is the
+        cumulative length, so it moves at most ``sum_(k<=i) |dq_k| (S_(i+1) - S_k)``.
+        """
+        a = np.abs(dq)
+        return self._cum[1:] * np.cumsum(a) - np.cumsum(a * self._cum[:-1])

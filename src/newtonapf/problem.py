@@ -1,0 +1,181 @@
+"""A planning problem: robot, world and fields, evaluated at configurations."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from newtonapf.assembly import Model, assemble
+from newtonapf.errors import CollisionAtStartError, InputError
+from newtonapf.fields.attraction import PositionAttraction
+from newtonapf.fields.field import Field
+from newtonapf.fields.joint_limits import JointLimitRepulsion
+from newtonapf.geometry.proximity import Proximity, World
+from newtonapf.kinematics.base import Robot, RobotState
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """How far every monitored pair is from its forbidden zone.
+
+    Attributes:
+        pairs: (L, M) ``rho - rho0`` of every link/obstacle pair [m].
+        self_pairs: (P,) ``rho - rho0_self`` of every self-collision pair [m] (a lower
+            bound for pairs the broad phase found far apart).
+        joints: (nq,) distance of each joint to its nearer limit [rad].
+    """
+
+    pairs: np.ndarray
+    self_pairs: np.ndarray
+    joints: np.ndarray
+
+    @property
+    def links(self) -> np.ndarray:
+        """(L,) each link's minimum clearance to any obstacle [m]; inf with none."""
+        if self.pairs.shape[1] == 0:
+            return np.full(self.pairs.shape[0], np.inf)
+        return self.pairs.min(axis=1)
+
+    @property
+    def minimum(self) -> float:
+        """The smallest metric clearance over obstacles and self pairs [m]."""
+        m = np.inf
+        if self.pairs.size:
+            m = min(m, float(self.pairs.min()))
+        if self.self_pairs.size:
+            m = min(m, float(self.self_pairs.min()))
+        return m
+
+    @property
+    def safe(self) -> bool:
+        """No pair is at or inside its forbidden zone and no joint outside its limits."""
+        joints_ok = self.joints.size == 0 or bool(self.joints.min() >= 0.0)
+        return self.minimum > 0.0 and joints_ok
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """The potential and clearances at one configuration (no derivatives).
+
+    Attributes:
+        state: The robot at that configuration.
+        prox: The distances there.
+        value: Total potential [J]; +inf when not :attr:`Clearance.safe`.
+        clearance: Clearances there.
+    """
+
+    state: RobotState
+    prox: Proximity
+    value: float
+    clearance: Clearance
+
+
+class Problem:
+    """Reach a goal among obstacles: the total potential u = u_att + sum u_rep.
+
+    Args:
+        robot: The robot.
+        world: Obstacles and self-collision pairs.
+        attraction: The goal field.
+        fields: Repulsion fields (obstacles, self-collision, joint limits).
+        rho0: Forbidden distance for link/obstacle pairs [m].
+        self_rho0: Forbidden distance for self-collision pairs [m].
+        full_hessian: Add the arm-curvature term to eq. 3's Hessian.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        world: World,
+        attraction: PositionAttraction,
+        fields: list[Field],
+        rho0: float,
+        self_rho0: float = 0.0,
+        full_hessian: bool = False,
+    ) -> None:
+        self.robot = robot
+        self.world = world
+        self.attraction = attraction
+        self.fields = [attraction, *fields]
+        self.rho0 = float(rho0)
+        self.self_rho0 = float(self_rho0)
+        self.full_hessian = full_hessian
+        self._reach = max((f.reach for f in self.fields), default=0.0)
+        self._self_reach = max((f.self_reach for f in self.fields), default=0.0)
+        self._limits = next((f for f in fields if isinstance(f, JointLimitRepulsion)), None)
+
+    @property
+    def nq(self) -> int:
+        """Number of joints."""
+        return self.robot.nq
+
+    def evaluate(self, q: np.ndarray) -> Evaluation:
+        """Forward kinematics, distances, clearances and potential at ``q`` (nq,) [rad]."""
+        state = self.robot.state(q)
+        prox = self.world.proximity(state, self._reach, self._self_reach)
+        clearance = Clearance(
+            prox.obstacle_rho - self.rho0,
+            prox.self_rho - self.self_rho0,
+            self.joint_margins(state.q),
+        )
+        if clearance.safe:
+            value = float(sum(f.value(state, prox) for f in self.fields))
+        else:
+            value = np.inf
+        return Evaluation(state, prox, value, clearance)
+
+    def joint_margins(self, q: np.ndarray) -> np.ndarray:
+        """(nq,) distance of each joint to its nearer hard limit [rad]; inf without."""
+        return np.minimum(q - self.robot.lower, self.robot.upper - q)
+
+    def model(self, ev: Evaluation) -> Model:
+        """G and the factored H at an evaluated configuration."""
+        terms = [
+            t
+            for f in self.fields
+            if (t := f.terms(ev.state, ev.prox, self.full_hessian)) is not None
+        ]
+        return assemble(terms, self.nq, self.full_hessian)
+
+    def check_start(self, q: np.ndarray) -> Evaluation:
+        """Evaluate the start configuration and refuse one already in collision.
+
+        Raises:
+            InputError: If q has the wrong length or is not finite.
+            CollisionAtStartError: If any pair is within its forbidden distance or a
+                joint is outside its limits.
+        """
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.nq,):
+            raise InputError("robot.q0", f"has {q.size} angles, expected {self.nq}")
+        if not np.all(np.isfinite(q)):
+            raise InputError("robot.q0", "must be finite numbers [rad]")
+        ev = self.evaluate(q)
+        c = ev.clearance
+        if c.joints.size and c.joints.min() < 0:
+            j = int(np.argmin(c.joints))
+            raise CollisionAtStartError(
+                "robot.q0",
+                f"joint {j + 1} is outside its limits [{self.robot.lower[j]:.4g}, "
+                f"{self.robot.upper[j]:.4g}] rad",
+                float(c.joints.min()),
+            )
+        if c.pairs.size and c.pairs.min() <= 0:
+            li, oi = np.unravel_index(int(np.argmin(c.pairs)), c.pairs.shape)
+            raise CollisionAtStartError(
+                "robot.q0",
+                f"start is in collision: link {li + 1} is {c.pairs[li, oi] + self.rho0:.4g} m "
+                f"from obstacle {oi + 1}, inside rho0 = {self.rho0:.4g} m",
+                float(c.pairs.min()),
+            )
+        if c.self_pairs.size and c.self_pairs.min() <= 0:
+            k = int(np.argmin(c.self_pairs))
+            a, b = self.world.pairs[k]
+            raise CollisionAtStartError(
+                "robot.q0",
+                f"start is in self-collision: links {a + 1} and {b + 1} are within "
+                f"self_collision.rho0 = {self.self_rho0:.4g} m",
+                float(c.self_pairs.min()),
+            )
+        return ev

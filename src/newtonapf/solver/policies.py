@@ -1,0 +1,136 @@
+"""Search directions and the two step policies.
+
+- ``paper``: the normalised fixed step of eqs. 7-9, ``q <- q - alpha s`` with ``|s| = 1``.
+  The step is accepted whether or not the potential decreases, as in the paper; it is
+  only shortened (and the cut counted) when the continuous check finds that it would
+  cross a forbidden zone.
+- ``safeguarded``: the unnormalised step, capped at ``max_step`` per joint, then halved
+  until the potential decreases and the continuous check passes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from newtonapf.assembly import Model
+from newtonapf.problem import Evaluation, Problem
+from newtonapf.solver.newton import Damping, newton_step
+from newtonapf.solver.safety import step_is_safe
+
+METHODS = ("newton", "gd", "momentum")
+POLICIES = ("safeguarded", "paper")
+
+
+@dataclass
+class StepOutcome:
+    """What one policy step did.
+
+    Attributes:
+        accepted: Whether a step was taken.
+        end: Evaluation at the new configuration (the old one when not accepted).
+        dq: (nq,) the step taken [rad] (zeros when not accepted).
+        damping: Newton's lambda (0 for gradient methods).
+        cuts: Halvings of the step made for safety (paper) or decrease (safeguarded).
+        safety_cuts: Halvings made because the step would have crossed a forbidden zone.
+    """
+
+    accepted: bool
+    end: Evaluation
+    dq: np.ndarray
+    damping: float
+    cuts: int
+    safety_cuts: int
+
+
+class Direction:
+    """Search direction of one method, with its memory (momentum).
+
+    Args:
+        method: ``newton``, ``gd`` or ``momentum``.
+        damping: Newton's damping rule.
+        beta: Momentum coefficient in [0, 1).
+    """
+
+    def __init__(self, method: str, damping: Damping, beta: float) -> None:
+        self.method = method
+        self.damping = damping
+        self.beta = beta
+        self.velocity: np.ndarray | None = None
+
+    def descent(self, model: Model) -> tuple[np.ndarray, float]:
+        """(direction, lambda): the raw descent direction (``q + d`` lowers u)."""
+        if self.method == "newton":
+            step = newton_step(model, self.damping)
+            return step.dq, step.damping
+        return -model.g, 0.0
+
+    def reset(self) -> None:
+        """Forget the momentum."""
+        self.velocity = None
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    return v / n if n > 0 else v
+
+
+def paper_step(
+    problem: Problem,
+    ev: Evaluation,
+    model: Model,
+    direction: Direction,
+    alpha: float,
+    max_cuts: int = 40,
+) -> StepOutcome:
+    """Eqs. 7-9: a step of fixed length alpha [rad] along the normalised direction."""
+    d, lam = direction.descent(model)
+    s = _unit(d)
+    if direction.method == "momentum":
+        v = s if direction.velocity is None else direction.beta * direction.velocity + s
+        direction.velocity = v
+        dq = alpha * v
+    else:
+        dq = alpha * s
+    if not np.any(dq):
+        return StepOutcome(False, ev, np.zeros_like(dq), lam, 0, 0)
+    for cut in range(max_cuts + 1):
+        ok, end, _ = step_is_safe(problem, ev, dq)
+        if ok:
+            return StepOutcome(True, end, dq, lam, cut, cut)
+        dq = 0.5 * dq
+    direction.reset()
+    return StepOutcome(False, ev, np.zeros_like(dq), lam, max_cuts, max_cuts)
+
+
+def safeguarded_step(
+    problem: Problem,
+    ev: Evaluation,
+    model: Model,
+    direction: Direction,
+    max_step: float,
+    max_cuts: int = 40,
+) -> StepOutcome:
+    """Capped, backtracked step: accept the first halving that lowers u and is safe."""
+    d, lam = direction.descent(model)
+    if direction.method == "momentum" and direction.velocity is not None:
+        d = direction.beta * direction.velocity + d
+    elif direction.method == "gd":
+        d = d * (max_step / max(float(np.max(np.abs(d))), 1e-300))
+    peak = float(np.max(np.abs(d))) if d.size else 0.0
+    if peak > max_step:
+        d = d * (max_step / peak)
+    if not np.any(d):
+        return StepOutcome(False, ev, np.zeros_like(d), lam, 0, 0)
+    safety_cuts = 0
+    for cut in range(max_cuts + 1):
+        ok, end, _ = step_is_safe(problem, ev, d)
+        if ok and end.value < ev.value:
+            if direction.method == "momentum":
+                direction.velocity = d
+            return StepOutcome(True, end, d, lam, cut, safety_cuts)
+        safety_cuts += not ok
+        d = 0.5 * d
+    direction.reset()
+    return StepOutcome(False, ev, np.zeros_like(d), lam, max_cuts, safety_cuts)

@@ -1,0 +1,83 @@
+"""Continuous collision checking of a joint step by conservative advancement.
+
+Checking only the end point of a step can miss a link that jumps over a thin obstacle.
+Along ``q + t dq``, every point of link i moves at most ``t * b_i`` where
+``b = robot.motion_bound(dq)``, and a surface distance is 1-Lipschitz in the points that
+define it, so a pair with clearance c cannot reach its forbidden zone before
+``t + c / b`` (``c / (b_a + b_b)`` for a self pair). Advancing by that amount and
+re-measuring proves a step safe, or finds how far it is safe.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from newtonapf.problem import Clearance, Evaluation, Problem
+
+
+def _time_to_contact(c: Clearance, bound: np.ndarray, pairs: np.ndarray) -> float:
+    """Smallest step fraction after which some pair could reach its forbidden zone."""
+    tau = np.inf
+    links = c.links
+    moving = bound > 0
+    if links.size and moving.any():
+        tau = min(tau, float(np.min(links[moving] / bound[moving])))
+    if c.self_pairs.size:
+        rel = bound[pairs[:, 0]] + bound[pairs[:, 1]]
+        m = rel > 0
+        if m.any():
+            tau = min(tau, float(np.min(c.self_pairs[m] / rel[m])))
+    return tau
+
+
+def joint_fraction(margins: np.ndarray, lower: np.ndarray, upper: np.ndarray, q, dq) -> float:
+    """Largest ``t`` in [0, 1] keeping ``q + t dq`` inside the joint limits (exact)."""
+    t = 1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        up = np.where(dq > 0, (upper - q) / dq, np.inf)
+        lo = np.where(dq < 0, (lower - q) / dq, np.inf)
+    t = min(t, float(np.min(up)), float(np.min(lo)))
+    return max(t, 0.0)
+
+
+def step_is_safe(
+    problem: Problem, start: Evaluation, dq: np.ndarray, max_evals: int = 64
+) -> tuple[bool, Evaluation | None, int]:
+    """Whether the straight joint path from ``start.state.q`` over ``dq`` stays clear.
+
+    Args:
+        problem: The problem, for its robot and distance queries.
+        start: Evaluation at the start of the step (must be safe).
+        dq: (nq,) the step [rad].
+        max_evals: Give up (report unsafe) after this many distance queries.
+
+    Returns:
+        safe: True when every pair keeps ``rho > rho0`` along the whole path and every
+            joint stays inside its limits.
+        end: Evaluation at the end of the step when safe, else None.
+        evals: Distance queries made.
+    """
+    q0 = start.state.q
+    robot = problem.robot
+    if joint_fraction(start.clearance.joints, robot.lower, robot.upper, q0, dq) < 1.0:
+        return False, None, 0
+    bound = robot.motion_bound(dq)
+    pairs = problem.world.pairs
+    t, c, evals = 0.0, start.clearance, 0
+    while True:
+        tau = _time_to_contact(c, bound, pairs)
+        if t + tau >= 1.0:
+            break
+        # Within 1e-9 of the step of contact: treat as touching.
+        if tau <= 1e-9 or evals >= max_evals:
+            return False, None, evals
+        t += tau
+        c = problem.evaluate(q0 + t * dq).clearance
+        evals += 1
+        if not c.safe:
+            return False, None, evals
+    end = problem.evaluate(q0 + dq)
+    evals += 1
+    if not end.clearance.safe:
+        return False, None, evals
+    return True, end, evals
