@@ -24,6 +24,8 @@ class Model:
         rows: (K, nq) stacked task Jacobians B.
         drows: (K, nq) the same rows premultiplied by their task Hessians, D B.
         curvature: (nq, nq) arm-curvature term, or None for the paper's Hessian.
+        scale: Trace of the goal fields' joint-space Hessian ``sum J^T hess J`` [J/rad^2]:
+            the curvature scale that damping is measured against.
     """
 
     value: float
@@ -31,6 +33,7 @@ class Model:
     rows: np.ndarray
     drows: np.ndarray
     curvature: np.ndarray | None = None
+    scale: float = 1.0
 
     @property
     def hessian(self) -> np.ndarray:
@@ -40,23 +43,34 @@ class Model:
         return h if self.curvature is None else h + self.curvature
 
 
-def assemble(terms: list[Terms], nq: int, full: bool = False) -> Model:
+def assemble(
+    terms: list[Terms], nq: int, full: bool = False, n_goal: int = 1, hessian: bool = True
+) -> Model:
     """Sum fields' contributions into g and the factored H.
 
     Args:
-        terms: Contributions of the fields with active control points.
+        terms: Contributions of the fields with active control points, goal fields
+            first.
         nq: Number of joints.
         full: Whether the terms carry curvature, to be added to H.
+        n_goal: How many leading terms are goal fields, for :attr:`Model.scale`.
+        hessian: Build the Hessian rows; gradient methods need only g.
     """
     g = np.zeros(nq)
     rows, drows = [], []
-    value = 0.0
+    value, scale = 0.0, 0.0
     curvature = np.zeros((nq, nq)) if full else None
-    for t in terms:
+    for i, t in enumerate(terms):
         value += t.value
         g += np.einsum("mkn,mk->n", t.jac, t.grad)
-        rows.append(t.jac.reshape(-1, nq))
-        drows.append(np.matmul(t.hess, t.jac).reshape(-1, nq))
+        if not hessian:
+            continue
+        b = t.jac.reshape(-1, nq)
+        db = np.matmul(t.hess, t.jac).reshape(-1, nq)
+        rows.append(b)
+        drows.append(db)
+        if i < n_goal:
+            scale += float(np.einsum("kn,kn->", b, db))
         if full and t.curvature is not None:
             curvature += t.curvature
     if rows:
@@ -64,4 +78,4 @@ def assemble(terms: list[Terms], nq: int, full: bool = False) -> Model:
         db = drows[0] if len(drows) == 1 else np.concatenate(drows)
     else:
         b = db = np.zeros((0, nq))
-    return Model(value, g, b, db, curvature)
+    return Model(value, g, b, db, curvature, scale if scale > 0 else 1.0)

@@ -10,7 +10,6 @@ from newtonapf.assembly import Model, assemble
 from newtonapf.errors import CollisionAtStartError, InputError
 from newtonapf.fields.attraction import PositionAttraction
 from newtonapf.fields.field import Field
-from newtonapf.fields.joint_limits import JointLimitRepulsion
 from newtonapf.geometry.proximity import Proximity, World
 from newtonapf.kinematics.base import Robot, RobotState
 
@@ -23,7 +22,8 @@ class Clearance:
         pairs: (L, M) ``rho - rho0`` of every link/obstacle pair [m].
         self_pairs: (P,) ``rho - rho0_self`` of every self-collision pair [m] (a lower
             bound for pairs the broad phase found far apart).
-        joints: (nq,) distance of each joint to its nearer limit [rad].
+        joints: (nq,) distance of each joint to its nearer limit [rad]; (0,) for a
+            robot without limits.
     """
 
     pairs: np.ndarray
@@ -82,6 +82,8 @@ class Problem:
         rho0: Forbidden distance for link/obstacle pairs [m].
         self_rho0: Forbidden distance for self-collision pairs [m].
         full_hessian: Add the arm-curvature term to eq. 3's Hessian.
+        goal_fields: Further goal terms besides the position attraction (an
+            orientation goal); they always contribute, like the attraction.
     """
 
     def __init__(
@@ -93,17 +95,19 @@ class Problem:
         rho0: float,
         self_rho0: float = 0.0,
         full_hessian: bool = False,
+        goal_fields: tuple[Field, ...] = (),
     ) -> None:
         self.robot = robot
         self.world = world
         self.attraction = attraction
-        self.fields = [attraction, *fields]
+        self.goal_fields = [attraction, *goal_fields]
+        self.fields = [*self.goal_fields, *fields]
         self.rho0 = float(rho0)
         self.self_rho0 = float(self_rho0)
         self.full_hessian = full_hessian
         self._reach = max((f.reach for f in self.fields), default=0.0)
         self._self_reach = max((f.self_reach for f in self.fields), default=0.0)
-        self._limits = next((f for f in fields if isinstance(f, JointLimitRepulsion)), None)
+        self._has_limits = robot.has_limits
 
     @property
     def nq(self) -> int:
@@ -125,18 +129,32 @@ class Problem:
             value = np.inf
         return Evaluation(state, prox, value, clearance)
 
+    def goal_error(self, state: RobotState) -> tuple[float, float]:
+        """(position error [m], orientation error [rad]) of the goal frame at ``state``.
+
+        The orientation error is 0 when no goal field has an orientation.
+        """
+        pos = float(np.linalg.norm(self.attraction.error(state)))
+        ang = max((float(f.angle(state)) for f in self.goal_fields[1:] if hasattr(f, "angle")),
+                  default=0.0)
+        return pos, ang
+
     def joint_margins(self, q: np.ndarray) -> np.ndarray:
-        """(nq,) distance of each joint to its nearer hard limit [rad]; inf without."""
+        """(nq,) distance of each joint to its nearer hard limit [rad]; (0,) without any."""
+        if not self._has_limits:
+            return np.zeros(0)
         return np.minimum(q - self.robot.lower, self.robot.upper - q)
 
-    def model(self, ev: Evaluation) -> Model:
-        """G and the factored H at an evaluated configuration."""
-        terms = [
-            t
-            for f in self.fields
-            if (t := f.terms(ev.state, ev.prox, self.full_hessian)) is not None
-        ]
-        return assemble(terms, self.nq, self.full_hessian)
+    def model(self, ev: Evaluation, hessian: bool = True) -> Model:
+        """The gradient g and the factored H at an evaluated configuration.
+
+        Args:
+            ev: The evaluation at the configuration.
+            hessian: Build H too; gradient methods need only g.
+        """
+        full = self.full_hessian and hessian
+        terms = [t for f in self.fields if (t := f.terms(ev.state, ev.prox, full)) is not None]
+        return assemble(terms, self.nq, full, n_goal=len(self.goal_fields), hessian=hessian)
 
     def check_start(self, q: np.ndarray) -> Evaluation:
         """Evaluate the start configuration and refuse one already in collision.
@@ -165,7 +183,8 @@ class Problem:
             li, oi = np.unravel_index(int(np.argmin(c.pairs)), c.pairs.shape)
             raise CollisionAtStartError(
                 "robot.q0",
-                f"start is in collision: link {li + 1} is {c.pairs[li, oi] + self.rho0:.4g} m "
+                f"start is in collision: {self.robot.link_name(li)} is "
+                f"{c.pairs[li, oi] + self.rho0:.4g} m "
                 f"from obstacle {oi + 1}, inside rho0 = {self.rho0:.4g} m",
                 float(c.pairs.min()),
             )
@@ -174,7 +193,8 @@ class Problem:
             a, b = self.world.pairs[k]
             raise CollisionAtStartError(
                 "robot.q0",
-                f"start is in self-collision: links {a + 1} and {b + 1} are within "
+                f"start is in self-collision: {self.robot.link_name(a)} and "
+                f"{self.robot.link_name(b)} are within "
                 f"self_collision.rho0 = {self.self_rho0:.4g} m",
                 float(c.self_pairs.min()),
             )

@@ -60,8 +60,18 @@ class Barrier:
         out = np.zeros_like(rho)
         inside = rho < self.rho1
         if inside.any():
-            out[inside] = self._eval(rho[inside])[0]
+            out[inside] = self.near_value(rho[inside])
         return out
+
+    def near_value(self, rho: np.ndarray) -> np.ndarray:
+        """u(rho) for pairs already known to be inside rho1; +inf at or inside rho0."""
+        x = rho - self.rho0
+        if np.any(x <= 0.0):
+            out = np.full_like(x, np.inf)
+            ok = x > 0.0
+            out[ok] = self._from_excess(x[ok], rho[ok])[0]
+            return out
+        return self._from_excess(x, rho)[0]
 
     def derivatives(self, rho: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(u, du/drho, d2u/drho2) for ``rho0 < rho < rho1``, elementwise.
@@ -69,26 +79,30 @@ class Barrier:
         Callers pass only pairs within the influence distance; the engine never lets a
         pair reach rho0.
         """
-        return self._eval(np.asarray(rho, dtype=float))
+        rho = np.asarray(rho, dtype=float)
+        x = rho - self.rho0
+        bad = x <= 0.0
+        if np.any(bad):
+            # Inside the forbidden zone: infinite potential, undefined slopes.
+            u, du, d2u = self._from_excess(np.where(bad, 1.0, x), rho)
+            return np.where(bad, np.inf, u), np.where(bad, np.nan, du), np.where(bad, np.nan, d2u)
+        return self._from_excess(x, rho)
 
-    def _eval(self, rho: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        k, r0, r1 = self.gain, self.rho0, self.rho1
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x = np.where(rho > r0, rho - r0, np.nan)
-            inv = 1.0 / x
-            c = 1.0 / (r1 - r0)
-            if self.profile == "khatib":
-                a = inv - c
-                u = 0.5 * k * a * a
-                du = -k * a * inv * inv
-                d2u = k * inv**3 * (inv + 2.0 * a)
-            else:
-                u = k * (inv - c)
-                du = -k * inv * inv
-                d2u = 2.0 * k * inv**3
-                if self.profile == "paper_c1":
-                    u = u + k * c * c * (rho - r1)
-                    du = du + k * c * c
-        # At or inside rho0 the potential is infinite: no finite step may go there.
-        u = np.where(rho > r0, u, np.inf)
+    def _from_excess(
+        self, x: np.ndarray, rho: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Profile and derivatives from ``x = rho - rho0 > 0``."""
+        k = self.gain
+        c = 1.0 / (self.rho1 - self.rho0)
+        inv = 1.0 / x
+        inv2 = inv * inv
+        if self.profile == "khatib":
+            a = inv - c
+            return 0.5 * k * a * a, -k * a * inv2, k * inv2 * inv * (inv + 2.0 * a)
+        u = k * (inv - c)
+        du = -k * inv2
+        d2u = 2.0 * k * inv2 * inv
+        if self.profile == "paper_c1":
+            u = u + (k * c * c) * (rho - self.rho1)
+            du = du + k * c * c
         return u, du, d2u

@@ -89,9 +89,10 @@ def distance_terms(
     n = contacts.normal
     dim = n.shape[1]
     grad = du[:, None] * n
-    tang = (du * contacts.kappa)[:, None, None]
-    nn = n[:, :, None] * n[:, None, :]
-    hess = d2u[:, None, None] * nn + tang * (np.eye(dim)[None] - nn)
+    # u'' n n^T + u' kappa (I - n n^T) = u' kappa I + (u'' - u' kappa) n n^T
+    tang = du * contacts.kappa
+    hess = ((d2u - tang)[:, None, None] * n[:, :, None]) * n[:, None, :]
+    hess += tang[:, None, None] * np.eye(dim)
     jac = state.point_jacobians(contacts.link, contacts.point)
     is_pair = contacts.other_link >= 0
     if is_pair.any():

@@ -21,9 +21,10 @@ class ObstacleRepulsion(Field):
 
     def value(self, state: RobotState, prox: Proximity) -> float:
         """See :meth:`Field.value`."""
-        rho = prox.obstacle_rho
+        # The proximity query returned every pair within reach >= rho1.
+        rho = prox.obstacle.rho
         near = rho[rho < self.barrier.rho1]
-        return float(self.barrier.value(near).sum()) if near.size else 0.0
+        return float(self.barrier.near_value(near).sum()) if near.size else 0.0
 
     def terms(self, state: RobotState, prox: Proximity, full: bool = False) -> Terms | None:
         """See :meth:`Field.terms`."""

@@ -23,9 +23,9 @@ class SelfCollisionRepulsion(Field):
 
     def value(self, state: RobotState, prox: Proximity) -> float:
         """See :meth:`Field.value`."""
-        rho = prox.self_rho
+        rho = prox.self_contacts.rho
         near = rho[rho < self.barrier.rho1]
-        return float(self.barrier.value(near).sum()) if near.size else 0.0
+        return float(self.barrier.near_value(near).sum()) if near.size else 0.0
 
     def terms(self, state: RobotState, prox: Proximity, full: bool = False) -> Terms | None:
         """See :meth:`Field.terms`."""

@@ -8,7 +8,6 @@ import numpy as np
 
 from newtonapf.errors import InputError
 from newtonapf.geometry.contacts import Contacts
-from newtonapf.geometry.segments import closest_on_segments_to_points
 
 
 class ObstacleSet(ABC):
@@ -77,31 +76,45 @@ class Spheres(ObstacleSet):
         self.count = centers.shape[0]
 
     def _axis(self, seg_a, seg_b, radii):
-        _, p = closest_on_segments_to_points(seg_a, seg_b, self.centers)
-        diff = p - self.centers[None, :, :]
-        s = np.sqrt(np.einsum("lmd,lmd->lm", diff, diff))
-        rho = s - radii[:, None] - self.radii[None, :]
-        return p, diff, s, rho
+        # Squared axis distances from scalar products only, (L, M), with no (L, M, d)
+        # temporaries: |c - a - t ab|^2 = |c - a|^2 - 2 t (c - a).ab + t^2 |ab|^2.
+        ab = seg_b - seg_a
+        den = np.maximum(np.einsum("ld,ld->l", ab, ab), 1e-24)[:, None]
+        ac_ab = self.centers @ ab.T - np.einsum("ld,ld->l", seg_a, ab)[None, :]  # (M, L)
+        t = np.clip(ac_ab.T / den, 0.0, 1.0)
+        cc = np.einsum("md,md->m", self.centers, self.centers)
+        aa = np.einsum("ld,ld->l", seg_a, seg_a)
+        s2 = (cc[None, :] + aa[:, None]) - 2.0 * (seg_a @ self.centers.T)
+        s2 -= t * (2.0 * ac_ab.T - t * den)
+        s = np.sqrt(np.maximum(s2, 0.0))
+        rho = s - (radii[:, None] + self.radii[None, :])
+        return t, ab, rho
 
     def distances(self, seg_a, seg_b, radii):
         """See :meth:`ObstacleSet.distances`."""
-        return self._axis(seg_a, seg_b, radii)[3]
+        return self._axis(seg_a, seg_b, radii)[2]
 
     def contacts(self, seg_a, seg_b, radii, reach, offset):
         """See :meth:`ObstacleSet.contacts`."""
-        p, diff, s, rho = self._axis(seg_a, seg_b, radii)
+        t, ab, rho = self._axis(seg_a, seg_b, radii)
         li, oi = np.nonzero(rho < reach)
         if li.size == 0:
             return rho, Contacts.empty(seg_a.shape[1])
-        si = s[li, oi]
+        # Exact closest points and distances for the active pairs only.
+        p = seg_a[li] + t[li, oi][:, None] * ab[li]
+        c = self.centers[oi]
+        diff = p - c
+        s = np.sqrt(np.einsum("md,md->m", diff, diff))
+        r = s - radii[li] - self.radii[oi]
+        rho[li, oi] = r
         # s > 0 wherever rho > rho0 >= 0 or radii > 0; guard the exact-touch case only.
-        safe = np.maximum(si, 1e-300)
+        safe = np.maximum(s, 1e-300)
         return rho, Contacts(
             link=li,
-            point=p[li, oi],
-            other_point=self.centers[oi],
-            normal=diff[li, oi] / safe[:, None],
-            rho=rho[li, oi],
+            point=p,
+            other_point=c,
+            normal=diff / safe[:, None],
+            rho=r,
             kappa=1.0 / safe,
             other_link=np.full(li.size, -1),
             obstacle=oi + offset,

@@ -17,7 +17,9 @@ class Proximity:
     """Distances at one configuration.
 
     Attributes:
-        obstacle_rho: (L, M) surface distance of every link to every obstacle [m].
+        obstacle_rho: (L, M) surface distance of every link to every obstacle [m]; an
+            obstacle kind may return a lower bound (never an over-estimate) for pairs
+            far beyond reach.
         obstacle: Link/obstacle pairs within the obstacle influence distance.
         self_rho: (P,) surface distance of every self-collision pair [m]; a lower bound
             (never an over-estimate) for pairs the broad phase found far apart.
@@ -47,6 +49,8 @@ class World:
         self.n_obstacles = sum(o.count for o in self.obstacles)
         pairs = robot.self_pairs if self_collision else np.zeros((0, 2), dtype=int)
         self.pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
+        self._pi, self._pj = self.pairs[:, 0].copy(), self.pairs[:, 1].copy()
+        self._bound_sum: np.ndarray | None = None
 
     def proximity(self, state: RobotState, reach: float, self_reach: float) -> Proximity:
         """Distances at ``state``; closest points only for pairs within reach.
@@ -79,13 +83,17 @@ class World:
             return np.zeros(0), Contacts.empty(dim)
         a, b = state.seg_a, state.seg_b
         radii = self.robot.radii
+        i, j = self._pi, self._pj
+        if self._bound_sum is None:
+            # Capsules are rigid: each one's bounding-sphere radius never changes.
+            bound = 0.5 * np.linalg.norm(b - a, axis=1) + radii
+            self._bound_sum = bound[i] + bound[j]
         mid = 0.5 * (a + b)
-        bound = 0.5 * np.linalg.norm(b - a, axis=1) + radii
-        i, j = self.pairs[:, 0], self.pairs[:, 1]
-        dm = mid[i] - mid[j]
+        sq = np.einsum("ld,ld->l", mid, mid)
+        d2 = sq[i] + sq[j] - 2.0 * np.einsum("pd,pd->p", mid[i], mid[j])
         # Bounding-sphere lower bound; only pairs that might be within reach get the
         # exact segment/segment test.
-        lower = np.sqrt(np.einsum("pd,pd->p", dm, dm)) - bound[i] - bound[j]
+        lower = np.sqrt(np.maximum(d2, 0.0)) - self._bound_sum
         rho = lower.copy()
         near = np.nonzero(lower < reach)[0]
         if near.size == 0:

@@ -10,6 +10,10 @@ from __future__ import annotations
 import numpy as np
 
 _EPS = 1e-12
+"""Relative tolerance for parallel segments."""
+
+_TINY = 1e-30
+"""Squared length [m^2] below which a segment is a point."""
 
 
 def closest_on_segments_to_points(
@@ -31,7 +35,7 @@ def closest_on_segments_to_points(
     ac = c[None, :, :] - a[:, None, :]
     num = np.einsum("lmd,ld->lm", ac, ab)
     # A zero-length segment is a point: t = 0 there.
-    t = np.clip(num / np.maximum(den, _EPS)[:, None], 0.0, 1.0)
+    t = np.clip(num / np.maximum(den, _TINY)[:, None], 0.0, 1.0)
     p = a[:, None, :] + t[:, :, None] * ab[:, None, :]
     return t, p
 
@@ -66,16 +70,16 @@ def closest_between_segments(
     denom = aa * ee - bb * bb
     # Unconstrained minimiser along segment 1. Parallel segments: any s is as good, take
     # 0. A degenerate second segment is a point: project onto segment 1.
-    general = denom > _EPS * np.maximum(aa * ee, _EPS)
+    general = denom > _EPS * aa * ee
     s = np.where(general, (bb * f - c * ee) / np.where(general, denom, 1.0), 0.0)
-    s = np.where(ee > _EPS, s, -c / np.maximum(aa, _EPS))
-    s = np.where(aa > _EPS, np.clip(s, 0.0, 1.0), 0.0)
+    s = np.where(ee > _TINY, s, -c / np.maximum(aa, _TINY))
+    s = np.where(aa > _TINY, np.clip(s, 0.0, 1.0), 0.0)
     # Best t for that s, then clamp t and recompute s for the clamped t.
-    t = np.where(ee > _EPS, (bb * s + f) / np.maximum(ee, _EPS), 0.0)
+    t = np.where(ee > _TINY, (bb * s + f) / np.maximum(ee, _TINY), 0.0)
     t_clamped = np.clip(t, 0.0, 1.0)
     s = np.where(
-        (t != t_clamped) & (aa > _EPS),
-        np.clip((bb * t_clamped - c) / np.maximum(aa, _EPS), 0.0, 1.0),
+        (t != t_clamped) & (aa > _TINY),
+        np.clip((bb * t_clamped - c) / np.maximum(aa, _TINY), 0.0, 1.0),
         s,
     )
     t = t_clamped

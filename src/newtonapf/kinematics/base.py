@@ -66,6 +66,20 @@ class RobotState(ABC):
         """(nq, nq) ``force . d2 p_ee / dq2`` for a (d,) gradient at the end effector."""
 
 
+class OrientedState(RobotState):
+    """A state whose goal frame also has an orientation (spatial robots).
+
+    Attributes:
+        R_world_ee: (3, 3) rotation of the goal frame in the world.
+    """
+
+    R_world_ee: np.ndarray
+
+    @abstractmethod
+    def ee_angular_jacobian(self) -> np.ndarray:
+        """(3, nq) angular-velocity Jacobian of the goal frame, world axes [1/s per rad/s]."""
+
+
 class Robot(ABC):
     """A kinematic model with capsule links.
 
@@ -86,6 +100,12 @@ class Robot(ABC):
     upper: np.ndarray
     self_pairs: np.ndarray
 
+    link_names: tuple[str, ...] = ()
+
+    def link_name(self, i: int) -> str:
+        """Name of link capsule ``i`` for messages: its model name, else ``link i+1``."""
+        return self.link_names[i] if self.link_names else f"link {i + 1}"
+
     @property
     def n_links(self) -> int:
         """Number of link capsules ``L``."""
@@ -101,13 +121,16 @@ class Robot(ABC):
         """Forward kinematics at ``q`` (nq,) [rad]."""
 
     @abstractmethod
-    def motion_bound(self, dq: np.ndarray) -> np.ndarray:
-        """Bound on how far each link can move along the joint path ``q + t dq``.
+    def motion_bound(self, dq: np.ndarray, state: RobotState | None = None) -> np.ndarray:
+        """Bound on how fast each link can move along the joint path ``q + t dq``.
 
         Args:
             dq: (nq,) joint displacement [rad], travelled for ``t`` in [0, 1].
+            state: The robot at the start of the path. Without it the bound must hold
+                from any start configuration; with it, it may be tighter but must hold
+                along the path from that state.
 
         Returns:
-            (L,) upper bound on the displacement of any point of each link's axis [m],
-            valid from any start configuration.
+            (L,) upper bound on the speed ``|dp/dt|`` of any point of each link's axis
+            for ``t`` in [0, 1] [m per unit t], hence on its displacement.
         """

@@ -24,12 +24,12 @@ class PlanarState(RobotState):
         q = np.array(q, dtype=float)
         q.setflags(write=False)
         self.q = q
-        theta = np.cumsum(q)
-        steps = chain.link_lengths[:, None] * np.stack((np.cos(theta), np.sin(theta)), axis=1)
-        joints = np.empty((chain.nq + 1, 2))
-        joints[0] = chain.base
-        np.cumsum(steps, axis=0, out=joints[1:])
-        joints[1:] += chain.base
+        # Joint positions as complex numbers: o_(k+1) = o_k + l_k exp(i theta_k).
+        z = np.empty(chain.nq + 1, dtype=complex)
+        z[0] = chain.base_c
+        np.cumsum(chain.link_lengths * np.exp(1j * np.cumsum(q)), out=z[1:])
+        z[1:] += chain.base_c
+        joints = z.view(float).reshape(-1, 2)
         joints.setflags(write=False)
         self.p_world_joints = joints
         self.seg_a = joints[:-1]
@@ -39,10 +39,12 @@ class PlanarState(RobotState):
 
     def point_jacobians(self, links: np.ndarray, points: np.ndarray) -> np.ndarray:
         """See :meth:`RobotState.point_jacobians`; column k is ``z x (p - o_k)``."""
-        r = points[:, :, None] - self.seg_a.T[None, :, :]  # (m, 2, N)
-        jac = np.stack((-r[:, 1], r[:, 0]), axis=1)
-        # Joint k moves link i only when k <= i.
-        jac *= (np.arange(self._nq)[None, :] <= links[:, None])[:, None, :]
+        jac = np.empty((points.shape[0], 2, self._nq))
+        # z x r = (-r_y, r_x); joint k moves link i only when k <= i.
+        mask = np.arange(self._nq)[None, :] <= links[:, None]
+        np.subtract(self.seg_a[None, :, 1], points[:, 1:2], out=jac[:, 0])
+        np.subtract(points[:, 0:1], self.seg_a[None, :, 0], out=jac[:, 1])
+        jac *= mask[:, None, :]
         return jac
 
     def point_curvature(
@@ -126,6 +128,7 @@ class PlanarChain(Robot):
         self.link_lengths = lengths
         self.nq = nq
         self.base = base_arr
+        self.base_c = complex(base_arr[0], base_arr[1])
         self.radii = radii
         self.lower = lo
         self.upper = hi
@@ -144,11 +147,30 @@ class PlanarChain(Robot):
         """See :meth:`Robot.state`."""
         return PlanarState(self, q)
 
-    def motion_bound(self, dq: np.ndarray) -> np.ndarray:
+    def motion_bound(self, dq: np.ndarray, state: RobotState | None = None) -> np.ndarray:
         """See :meth:`Robot.motion_bound`.
 
-        A point of link i is at most ``S_(i+1) - S_k`` from joint k, where S is the
-        cumulative length, so it moves at most ``sum_(k<=i) |dq_k| (S_(i+1) - S_k)``.
+        A point of link i is at most ``S_(i+1) - S_k`` from joint k along the chain, where
+        S is the cumulative length, so it moves at most ``sum_(k<=i) |dq_k| (S_(i+1) - S_k)``
+        from any start. Given the start state, the distance from joint k is at most its
+        value there, ``d_ki``, plus what joints k..i can add along the path, ``B_ki``;
+        the bound is then ``sum_(k<=i) |dq_k| (d_ki + B_ki)``, far tighter for long
+        chains that are curled up. The smaller of the two is returned.
         """
-        a = np.abs(dq)
-        return self._cum[1:] * np.cumsum(a) - np.cumsum(a * self._cum[:-1])
+        a = np.abs(np.asarray(dq, dtype=float))
+        s = self._cum
+        c = np.cumsum(a)
+        e = np.cumsum(a * s[:-1])
+        loose = s[1:] * c - e
+        if state is None:
+            return loose
+        joints = state.p_world_joints
+        diff = joints[:, None, :] - joints[None, :-1, :]  # (N + 1, N): point r, joint k
+        dist = np.sqrt(np.einsum("rkd,rkd->rk", diff, diff))
+        d = np.maximum(dist[:-1], dist[1:])  # (N, N): link i's endpoints from joint k
+        c0 = np.concatenate(([0.0], c[:-1]))
+        e0 = np.concatenate(([0.0], e[:-1]))
+        b = s[1:, None] * (c[:, None] - c0[None, :]) - (e[:, None] - e0[None, :])
+        lower = np.tril(np.ones((self.nq, self.nq)))
+        tight = ((d + b) * lower) @ a
+        return np.minimum(loose, tight)

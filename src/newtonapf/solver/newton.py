@@ -1,27 +1,45 @@
 """The damped Newton step ``(H + lambda I)^-1 g`` (eq. 2) and its damping rule.
 
-Damping rule. Let mu_min and mu_max be the extreme eigenvalues of H restricted to the
-space its task Jacobians span (the only space g lives in). Then
+Where g lives. H = sum J^T (hess u) J is a sum over the active task rows B (K x nq),
+H = B^T (D B), and g = B^T (grad u) lies in range(B^T). Directions outside that span
+change no active potential, and the step never moves along them. Every statement about
+"the spectrum of H" below means H restricted to that span: the K x K matrix S below.
+Its eigenvalues are mu_1 <= ... <= mu_K.
 
-    lambda = shift * max(0, -mu_min) + floor * max(mu_max, 0) + tiny
+Damping rule. With ``scale`` the trace of the goal fields' joint-space Hessian
+(``k_att |J_ee|_F^2`` for a position goal), the curvature scale of the task,
 
-- With H positive definite, lambda is a relative floor: the step is Newton's.
-- With H indefinite (near an obstacle the repulsion's tangential curvature
-  ``u' kappa`` is negative), the most negative direction ends with curvature
-  ``(shift - 1) |mu_min|`` > 0 rather than a vanishing one. Shifting by exactly
-  ``|mu_min|`` would make ``H + lambda I`` nearly singular there and send the whole
-  step along that one direction; ``shift = 2`` mirrors it to ``+|mu_min|``, the
-  magnitude of curvature H really has there.
+    lambda = shift * max(0, -mu_1)                                   (definiteness)
+           + lambda_max * scale * (1 - (sigma_min / eps)^2)  if sigma_min < eps  (DLS)
+           + floor * scale,
 
-This is the paper's damped-least-squares rule (lambda grows as the minimum singular
-value of H falls) written for a symmetric, possibly indefinite matrix: for symmetric H
-the singular values are |mu|, and damping by the smallest |mu| alone cannot tell a
-small positive curvature (where no damping is needed) from a negative one (where
-``H + lambda I`` would not be positive definite). Using the signed eigenvalue fixes both.
+with ``sigma_min = min |mu_i|`` and ``eps = epsilon * scale``.
 
-Cost. H = B^T (D B) has rank at most K, the number of active task rows. When K < nq,
-with ``B^T = Q R``, ``H = Q (R D R^T) Q^T`` and g lies in range(Q), so the step needs only
-the K x K eigenproblem of ``S = R (D B) Q``: O(nq K^2) instead of O(nq^3).
+- Definiteness. Near an obstacle the repulsion's tangential curvature
+  ``u' kappa < 0`` makes H indefinite. Shifting by exactly ``-mu_1`` would leave
+  ``H + lambda I`` nearly singular, and the step would run along that single
+  negative-curvature direction. ``shift = 2`` mirrors it to ``+|mu_1|``, the magnitude
+  of the curvature that H really has there.
+- DLS. This is the paper's rule (its ref. [26], damped least squares): damping that
+  grows as the smallest singular value of H falls below a threshold. For symmetric H
+  the singular values are |mu|. Taken over all of R^nq, the smallest singular value of
+  H is always 0 for a redundant arm (rank H <= K < nq), and the rule would reduce to a
+  constant lambda_max. Taken over the span of g it measures what it should: how close
+  the task is to a singular configuration, for example the stretched start pose.
+  Thresholds are relative to ``scale``, so nothing depends on units or gains.
+- Which policy uses what: see :func:`newtonapf.solver.run.default_damping`. The
+  paper's fixed normalised step keeps the DLS term; the safeguarded step, which gets
+  its globalisation from the line search, sets ``lambda_max = 0``, so near the goal
+  it is plain Newton and converges fast.
+
+Cost. When the DLS term is off (``lambda_max = 0``) the rule gives ``floor * scale``
+whenever H is positive definite. A Cholesky factorisation of ``H + floor * scale * I``
+tests that in O(nq^3 / 3) and also solves the step. Only when it fails (H indefinite)
+is the spectrum computed; the shift term it leaves out is then below
+``2 * floor * scale``. When K < nq / 2, with ``B^T = Q R``, ``H = Q (R D R^T) Q^T``
+and g lies in range(Q), so the spectrum needs only the K x K eigenproblem of
+``S = R (D B) Q``: O(nq K^2), not O(nq^3). Otherwise, and always with the curvature
+term, the dense nq x nq one is used.
 """
 
 from __future__ import annotations
@@ -37,31 +55,47 @@ from newtonapf.errors import InputError
 
 @dataclass(frozen=True)
 class Damping:
-    """Parameters of the damping rule above.
+    """Parameters of the damping rule in the module docstring.
+
+    Thresholds are relative to ``scale``, the trace of the goal fields' joint-space
+    Hessian, so the rule has no units and needs no tuning per robot or per gain.
 
     Attributes:
-        shift: Multiple of ``max(0, -mu_min)`` added; > 1 keeps ``H + lambda I`` positive
-            definite with margin.
-        floor: Relative floor, as a fraction of ``mu_max``.
+        shift: Multiple of ``max(0, -mu_min)`` added; > 1 keeps ``H + lambda I``
+            positive definite with margin.
+        epsilon: Singular-value threshold, as a fraction of ``scale``.
+        lambda_max: Damping at a singular H, as a fraction of ``scale``.
+        floor: Damping always added, as a fraction of ``scale``.
     """
 
     shift: float = 2.0
-    floor: float = 1e-6
-    absolute: float = 0.0
+    epsilon: float = 0.1
+    lambda_max: float = 0.1
+    floor: float = 1e-9
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.shift) and self.shift > 1.0):
-            raise InputError("solver.damping_shift", f"must be > 1, got {self.shift}")
-        if not (np.isfinite(self.floor) and self.floor > 0):
-            raise InputError("solver.damping_floor", f"must be > 0, got {self.floor}")
+            raise InputError("solver.damping.shift", f"must be > 1, got {self.shift}")
+        for key in ("epsilon", "lambda_max", "floor"):
+            v = getattr(self, key)
+            if not (np.isfinite(v) and v >= 0):
+                raise InputError(f"solver.damping.{key}", f"must be a finite number >= 0, got {v}")
+        if self.floor <= 0:
+            raise InputError("solver.damping.floor", f"must be > 0, got {self.floor}")
 
-    def __call__(self, mu_min: float, mu_max: float) -> float:
-        """Lambda for a spectrum with extremes ``mu_min <= mu_max``."""
-        scale = max(mu_max, -mu_min, 0.0)
-        return (
-            self.shift * max(0.0, -mu_min) + self.floor * max(mu_max, 0.0) + self.absolute
-            + 1e-12 * scale + 1e-300
-        )
+    def __call__(self, eigenvalues: np.ndarray, scale: float) -> float:
+        """Lambda for H's eigenvalues on the span of g (ascending) and the curvature scale."""
+        mu_min = float(eigenvalues[0])
+        # Exact zeros are directions g has no component along (dependent task rows, or
+        # the null space in the dense path): they are not a singularity of the task.
+        mags = np.abs(eigenvalues)
+        mags = mags[mags > 1e-12 * scale]
+        sigma_min = float(mags.min()) if mags.size else 0.0
+        eps = self.epsilon * scale
+        lam = self.floor * scale + self.shift * max(0.0, -mu_min)
+        if sigma_min < eps:
+            lam += self.lambda_max * scale * (1.0 - (sigma_min / eps) ** 2)
+        return lam
 
 
 @dataclass(frozen=True)
@@ -71,14 +105,15 @@ class NewtonStep:
     Attributes:
         dq: (nq,) the step ``-(H + lambda I)^-1 g`` [rad].
         damping: The lambda used.
-        mu_min: Smallest eigenvalue of H on the span of g's task rows.
-        mu_max: Largest eigenvalue there.
+        mu_min: Smallest eigenvalue of H on the span of g's task rows; None when the
+            Cholesky test showed H positive definite and no spectrum was needed.
+        mu_max: Largest eigenvalue there, or None likewise.
     """
 
     dq: np.ndarray
     damping: float
-    mu_min: float
-    mu_max: float
+    mu_min: float | None
+    mu_max: float | None
 
 
 def _eigh(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -100,16 +135,24 @@ def newton_step(model: Model, damping: Damping) -> NewtonStep:
     k = b.shape[0]
     if not np.any(g):
         return NewtonStep(np.zeros(nq), 0.0, 0.0, 0.0)
-    if model.curvature is None and k < nq:
+    if damping.lambda_max == 0.0:
+        lam = damping.floor * model.scale
+        h = model.hessian
+        h[np.diag_indices(nq)] += lam
+        c, info = lapack.dpotrf(h, lower=0, clean=0, overwrite_a=1)
+        if info == 0:
+            x, _ = lapack.dpotrs(c, g, lower=0)
+            return NewtonStep(-x, lam, None, None)
+    if model.curvature is None and k < nq // 2:
         q, r = np.linalg.qr(b.T)  # (nq, K), (K, K)
         s = r @ (model.drows @ q)
         s = 0.5 * (s + s.T)
         w, v = _eigh(s)
-        lam = damping(float(w[0]), float(w[-1]))
+        lam = damping(w, model.scale)
         coef = (v.T @ (q.T @ g)) / (w + lam)
         dq = -(q @ (v @ coef))
     else:
         w, v = _eigh(model.hessian)
-        lam = damping(float(w[0]), float(w[-1]))
+        lam = damping(w, model.scale)
         dq = -(v @ ((v.T @ g) / (w + lam)))
     return NewtonStep(dq, lam, float(w[0]), float(w[-1]))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -30,8 +30,11 @@ class SolverSettings:
         alpha: Fixed step length of the ``paper`` policy [rad].
         max_step: Largest joint move of one ``safeguarded`` step [rad].
         beta: Momentum coefficient.
-        damping: Newton's damping rule.
+        damping: Newton's damping rule; None picks the policy's default (see
+            :func:`default_damping`).
         tolerance: Goal tolerance on ``|x_ef - x_goal|`` [m].
+        orientation_tolerance: Goal tolerance on the rotation angle of the goal frame
+            from its goal orientation [rad]; used only with an orientation goal.
         max_iterations: Iteration limit.
         stop_at_goal: Stop at the tolerance; when False, run on until the step settles.
         settle_step: Step norm [rad] below which a run that passed the tolerance has
@@ -48,8 +51,9 @@ class SolverSettings:
     alpha: float = 0.02
     max_step: float = 0.2
     beta: float = 0.9
-    damping: Damping = field(default_factory=Damping)
+    damping: Damping | None = None
     tolerance: float = 0.01
+    orientation_tolerance: float = 0.02
     max_iterations: int = 2000
     stop_at_goal: bool = True
     settle_step: float = 1e-8
@@ -62,17 +66,32 @@ class SolverSettings:
             raise UnknownNameError("solver.method", self.method, METHODS)
         if self.step not in POLICIES:
             raise UnknownNameError("solver.step", self.step, POLICIES)
-        for key in ("alpha", "max_step", "tolerance", "settle_step", "min_step", "stall_tol"):
+        for key in ("alpha", "max_step", "tolerance", "orientation_tolerance", "settle_step",
+                    "min_step", "stall_tol"):
             v = getattr(self, key)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
-                raise InputError(f"solver.{key}" if key != "tolerance" else "goal.tolerance",
-                                 f"must be a finite number > 0, got {v}")
+                name = {"tolerance": "goal.tolerance",
+                        "orientation_tolerance": "goal.orientation_tolerance"}.get(key)
+                raise InputError(name or f"solver.{key}", f"must be a finite number > 0, got {v}")
         if not (0.0 <= self.beta < 1.0):
             raise InputError("solver.beta", f"must be in [0, 1), got {self.beta}")
         for key in ("max_iterations", "stall_window"):
             v = getattr(self, key)
             if not (isinstance(v, int) and v >= 1):
                 raise InputError(f"solver.{key}", f"must be an integer >= 1, got {v}")
+
+
+def default_damping(step: str) -> Damping:
+    """The damping each step policy uses unless told otherwise.
+
+    Under ``paper`` the step length is fixed, so damping only shapes the direction; the
+    damped-least-squares term (``lambda_max = 0.2``) keeps it well defined where H is
+    near-singular on the span of g, e.g. the stretched start pose, as the paper's rule
+    intends. Under ``safeguarded`` the cap and the line search control the length, so
+    any damping beyond the positive-definite shift only slows the final convergence:
+    ``lambda_max = 0``.
+    """
+    return Damping(lambda_max=0.2) if step == "paper" else Damping(lambda_max=0.0)
 
 
 @dataclass(frozen=True)
@@ -90,6 +109,8 @@ class PlanResult:
         clearance_last_link: (T + 1, M) ``rho - rho0`` of the last link to each obstacle [m].
         clearance_self: (T + 1,) minimum self-collision clearance [m] (inf with none).
         joint_margin: (T + 1,) smallest distance of any joint to its limit [rad].
+        orientation_error: (T + 1,) rotation angle of the goal frame from its goal [rad]
+            (zeros without an orientation goal).
         step_norm: (T + 1,) norm of the step that led to each iterate [rad] (0 first).
         damping: (T + 1,) Newton lambda used for each step (0 first and for gradients).
         safety_cuts: Step halvings forced by the continuous collision check.
@@ -107,6 +128,7 @@ class PlanResult:
     clearance_last_link: np.ndarray
     clearance_self: np.ndarray
     joint_margin: np.ndarray
+    orientation_error: np.ndarray
     step_norm: np.ndarray
     damping: np.ndarray
     safety_cuts: int
@@ -154,8 +176,15 @@ def solve(
     s = settings or SolverSettings()
     ev = problem.check_start(q0)
     goal = problem.attraction.goal
-    direction = Direction(s.method, s.damping, s.beta)
-    rec: dict[str, list] = {k: [] for k in ("q", "p", "u", "cl", "cll", "cs", "jm", "dq", "lam")}
+    direction = Direction(s.method, s.damping or default_damping(s.step), s.beta)
+    rec: dict[str, list] = {
+        k: [] for k in ("q", "p", "u", "cl", "cll", "cs", "jm", "ang", "dq", "lam")
+    }
+
+    def at_goal(ev) -> tuple[float, bool]:
+        pos, ang = problem.goal_error(ev.state)
+        rec["ang"].append(ang)
+        return pos, pos < s.tolerance and ang < s.orientation_tolerance
 
     def record(ev, dq_norm, lam):
         c = ev.clearance
@@ -170,13 +199,13 @@ def solve(
         rec["lam"].append(lam)
 
     record(ev, 0.0, 0.0)
-    error = float(np.linalg.norm(ev.state.p_world_ee - goal))
-    goal_iteration = 0 if error < s.tolerance else -1
+    error, reached = at_goal(ev)
+    goal_iteration = 0 if reached else -1
     reason = "goal" if goal_iteration == 0 and s.stop_at_goal else "max_iterations"
     best, best_at, safety_cuts, it = ev.value, 0, 0, 0
     start = time.perf_counter()
     while reason == "max_iterations" and it < s.max_iterations:
-        model = problem.model(ev)
+        model = problem.model(ev, hessian=s.method == "newton")
         if s.step == "paper":
             out = paper_step(problem, ev, model, direction, s.alpha)
         else:
@@ -191,8 +220,8 @@ def solve(
         ev = out.end
         norm = float(np.linalg.norm(out.dq))
         record(ev, norm, out.damping)
-        error = float(np.linalg.norm(ev.state.p_world_ee - goal))
-        if error < s.tolerance and goal_iteration < 0:
+        error, reached = at_goal(ev)
+        if reached and goal_iteration < 0:
             goal_iteration = it
         if progress is not None and it % 500 == 0:
             progress(it, error)
@@ -208,7 +237,7 @@ def solve(
             reason = "stagnation"
     elapsed = time.perf_counter() - start
     return PlanResult(
-        converged=goal_iteration >= 0 and error < s.tolerance,
+        converged=goal_iteration >= 0 and reached,
         reason=reason,
         iterations=it,
         q=np.array(rec["q"]),
@@ -218,6 +247,7 @@ def solve(
         clearance_last_link=np.array(rec["cll"]),
         clearance_self=np.array(rec["cs"]),
         joint_margin=np.array(rec["jm"]),
+        orientation_error=np.array(rec["ang"]),
         step_norm=np.array(rec["dq"]),
         damping=np.array(rec["lam"]),
         safety_cuts=safety_cuts,

@@ -4,8 +4,9 @@ Checking only the end point of a step can miss a link that jumps over a thin obs
 Along ``q + t dq``, every point of link i moves at most ``t * b_i`` where
 ``b = robot.motion_bound(dq)``, and a surface distance is 1-Lipschitz in the points that
 define it, so a pair with clearance c cannot reach its forbidden zone before
-``t + c / b`` (``c / (b_a + b_b)`` for a self pair). Advancing by that amount and
-re-measuring proves a step safe, or finds how far it is safe.
+``t + c / b`` (``c / (b_a + b_b)`` for a self pair), where b bounds each link's speed
+along the path. Advancing by that amount and re-measuring proves a step safe, or finds
+how far it is safe.
 """
 
 from __future__ import annotations
@@ -61,9 +62,12 @@ def step_is_safe(
     robot = problem.robot
     if joint_fraction(start.clearance.joints, robot.lower, robot.upper, q0, dq) < 1.0:
         return False, None, 0
-    bound = robot.motion_bound(dq)
     pairs = problem.world.pairs
     t, c, evals = 0.0, start.clearance, 0
+    bound = robot.motion_bound(dq)
+    if _time_to_contact(c, bound, pairs) < 1.0:
+        # The configuration-free bound cannot prove it; use the start state's.
+        bound = robot.motion_bound(dq, start.state)
     while True:
         tau = _time_to_contact(c, bound, pairs)
         if t + tau >= 1.0:

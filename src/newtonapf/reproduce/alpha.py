@@ -1,0 +1,105 @@
+"""The paper's step-length rule: for each method, the largest alpha that never crosses.
+
+``python -m newtonapf.reproduce.alpha [--out FILE]`` runs every method of both tests at
+every alpha of :data:`~newtonapf.reproduce.config.ALPHA_GRID`, prints one row per run,
+and the alpha the rule picks. A run "crosses" when the continuous collision check had
+to shorten any of its steps: without that check the step would have entered rho0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+from newtonapf.reproduce import config
+from newtonapf.reproduce.runs import run_paper
+
+
+def _row(job: tuple[str, str, float]) -> dict:
+    test, method, alpha = job
+    r = run_paper(test, method, alpha).result
+    return {
+        "test": test,
+        "method": method,
+        "alpha": alpha,
+        "reason": r.reason,
+        "iterations": r.iterations,
+        "safety_cuts": r.safety_cuts,
+        "min_clearance": float(r.clearance_links.min()),
+    }
+
+
+def search(workers: int = 2) -> list[dict]:
+    """Run the whole grid; rows in grid order."""
+    jobs = [
+        (t, m, a) for t in config.TESTS for m in config.METHODS[t] for a in config.ALPHA_GRID
+    ]
+    with ProcessPoolExecutor(workers) as pool:
+        return list(pool.map(_row, jobs))
+
+
+def _ok(row: dict, need_goal: bool) -> bool:
+    return row["safety_cuts"] == 0 and (row["reason"] == "goal" or not need_goal)
+
+
+def choose(rows: list[dict]) -> dict:
+    """The rule as one applies it by hand: raise alpha until a run first fails.
+
+    Test 2, per method: failing is crossing (a safety cut) or not reaching the goal,
+    since Table 4 reports iterations to the goal. Test 1, shared by both methods:
+    failing is either method crossing; its runs are compared "after a period of
+    time" and need not reach the goal. Cuts are not monotone in alpha (a large step
+    can be lucky), so the rule stops at the first failure rather than taking the
+    largest safe alpha anywhere on the grid.
+    """
+    by = {(r["test"], r["method"], r["alpha"]): r for r in rows}
+    grid = sorted({r["alpha"] for r in rows})
+
+    def last_good(test: str, methods: tuple[str, ...], need_goal: bool) -> float | None:
+        best = None
+        for a in grid:
+            if not all(_ok(by[(test, m, a)], need_goal) for m in methods):
+                break
+            best = a
+        return best
+
+    return {
+        "test1": last_good("test1", config.METHODS["test1"], need_goal=False),
+        "test2": {m: last_good("test2", (m,), need_goal=True) for m in config.METHODS["test2"]},
+    }
+
+
+def markdown(rows: list[dict], chosen: dict) -> str:
+    """The search as a markdown table, with the chosen alphas."""
+    lines = [
+        "| test | method | alpha [rad] | safety cuts | reason | iterations | min clearance [m] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['test']} | {r['method']} | {r['alpha']:g} | {r['safety_cuts']} | "
+            f"{r['reason']} | {r['iterations']} | {r['min_clearance']:.4f} |"
+        )
+    lines.append("")
+    lines.append(f"Chosen: test1 (shared) alpha = {chosen['test1']}; test2 = {chosen['test2']}")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the search and print (or write) the table."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--out", help="write the markdown table here too")
+    p.add_argument("--workers", type=int, default=2)
+    args = p.parse_args(argv)
+    rows = search(args.workers)
+    text = markdown(rows, choose(rows))
+    sys.stdout.write(text)
+    if args.out:
+        with open(args.out, "w") as f:
+            f.write(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

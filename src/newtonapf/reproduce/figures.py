@@ -1,0 +1,825 @@
+"""The paper's figures (Safeea et al. 2020, Figs. 1-9) drawn from recorded runs.
+
+Every function takes :class:`~newtonapf.solver.run.PlanResult` runs and, for the
+configuration plots, a :class:`SceneGeometry`, writes one file and returns its path.
+Figures are built on :class:`matplotlib.figure.Figure` directly, never through pyplot, so
+nothing here selects a backend or opens a window: PNGs are rendered by Agg.
+
+Method keys follow :class:`~newtonapf.solver.run.SolverSettings`: ``newton``, ``gd`` and
+``momentum`` (any other key is drawn with a neutral colour and the key as its label).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TypeVar
+
+import matplotlib as mpl
+import numpy as np
+from matplotlib import cbook
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle, Patch
+from matplotlib.ticker import MaxNLocator
+from PIL import Image
+
+from newtonapf.errors import InputError
+from newtonapf.fields.repulsion import ObstacleRepulsion
+from newtonapf.geometry.obstacles import Spheres
+from newtonapf.kinematics.planar import PlanarChain
+from newtonapf.problem import Problem
+from newtonapf.solver.run import PlanResult
+
+DPI = 120
+"""Resolution of every PNG [dots per inch]."""
+
+_RC: dict[str, Any] = {
+    "font.size": 9,
+    "axes.titlesize": 9,
+    "axes.labelsize": 9,
+    "legend.fontsize": 8,
+    "xtick.labelsize": 8,
+    "ytick.labelsize": 8,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "grid.linewidth": 0.6,
+    "lines.linewidth": 1.2,
+    "savefig.dpi": DPI,
+    "figure.dpi": DPI,
+    "savefig.facecolor": "white",
+    "figure.facecolor": "white",
+}
+
+_METHOD_COLOR = {"newton": "tab:blue", "gd": "tab:red", "momentum": "tab:purple"}
+_METHOD_LABEL = {
+    "newton": "Newton",
+    "gd": "Gradient descent",
+    "momentum": "Gradient descent with momentum",
+}
+_OBSTACLE_COLOR = "firebrick"
+_GOAL_COLOR = "tab:green"
+_START_STYLE = {"color": "0.35", "linestyle": "--", "linewidth": 1.0}
+_ARM_DEFAULTS = {"color": "tab:blue", "marker": "o", "markersize": 2.0, "linewidth": 1.4,
+                 "zorder": 3}
+
+_FigFunc = TypeVar("_FigFunc", bound=Callable[..., Path])
+
+
+def _styled(func: _FigFunc) -> _FigFunc:
+    """Run a figure function under the module's one rcParams set."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Path:
+        with mpl.rc_context(_RC):
+            return func(*args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
+
+
+def _method_color(key: str) -> str:
+    return _METHOD_COLOR.get(key, "0.2")
+
+
+def _method_label(key: str) -> str:
+    return _METHOD_LABEL.get(key, key)
+
+
+def _figure(width: float, height: float) -> Figure:
+    """A white figure of ``width`` x ``height`` inches with constrained layout."""
+    return Figure(figsize=(width, height), dpi=DPI, layout="constrained")
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # Tight: an equal-aspect axes leaves slack that differs with the scene's extent.
+    fig.savefig(path, dpi=DPI, bbox_inches="tight", pad_inches=0.08)
+    return path
+
+
+@dataclass(frozen=True)
+class SceneGeometry:
+    """What the configuration plots draw besides the arm.
+
+    Attributes:
+        robot: The planar chain.
+        obstacles: (M, 2) obstacle centres [m].
+        goal: (2,) goal position [m].
+        rho0: Forbidden distance around each obstacle [m].
+        rho1: Influence distance of the repulsion [m]; None draws no influence circle.
+        tolerance: Goal tolerance on ``|x_ef - x_goal|`` [m], drawn as the goal circle.
+        radii: (M,) obstacle radii [m]; None means points (radius 0).
+    """
+
+    robot: PlanarChain
+    obstacles: np.ndarray
+    goal: np.ndarray
+    rho0: float
+    rho1: float | None = None
+    tolerance: float = 0.02
+    radii: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        obstacles = np.atleast_2d(np.asarray(self.obstacles, dtype=float))
+        if obstacles.ndim != 2 or obstacles.shape[1] != 2:
+            raise InputError(
+                "figure.obstacles", f"must be (M, 2) centres [m], got {obstacles.shape}"
+            )
+        goal = np.asarray(self.goal, dtype=float)
+        if goal.shape != (2,):
+            raise InputError("figure.goal", f"must be 2 numbers [m], got shape {goal.shape}")
+        radii = np.zeros(len(obstacles)) if self.radii is None else np.asarray(self.radii, float)
+        if radii.shape != (len(obstacles),):
+            raise InputError("figure.radii", f"must have {len(obstacles)} entries")
+        if self.rho1 is not None and self.rho1 <= self.rho0:
+            raise InputError("figure.rho1", f"must be greater than rho0 = {self.rho0}")
+        object.__setattr__(self, "obstacles", obstacles)
+        object.__setattr__(self, "goal", goal)
+        object.__setattr__(self, "radii", radii)
+
+    @classmethod
+    def from_problem(cls, problem: Problem, tolerance: float = 0.02) -> SceneGeometry:
+        """The geometry of a planar problem whose obstacles are all :class:`Spheres`.
+
+        Args:
+            problem: A problem on a :class:`PlanarChain`.
+            tolerance: Goal tolerance [m].
+
+        Raises:
+            InputError: If the robot is not planar or an obstacle group is not spheres.
+        """
+        if not isinstance(problem.robot, PlanarChain):
+            raise InputError("figure.robot", "figures draw planar chains only")
+        groups = problem.world.obstacles
+        if not all(isinstance(g, Spheres) for g in groups):
+            raise InputError("figure.obstacles", "figures draw sphere (circle) obstacles only")
+        centers = np.concatenate([g.centers for g in groups]) if groups else np.zeros((0, 2))
+        radii = np.concatenate([g.radii for g in groups]) if groups else np.zeros(0)
+        rho1 = next(
+            (f.barrier.rho1 for f in problem.fields if isinstance(f, ObstacleRepulsion)), None
+        )
+        return cls(
+            problem.robot, centers, problem.attraction.goal, problem.rho0, rho1, tolerance, radii
+        )
+
+
+# ---------------------------------------------------------------- configuration drawing
+
+
+def _joints(robot: PlanarChain, q: np.ndarray) -> np.ndarray:
+    """(N + 1, 2) joint positions of one configuration ``q`` (N,) [m]."""
+    return robot.state(q).p_world_joints
+
+
+def scene_limits(
+    scene: SceneGeometry,
+    qs: np.ndarray,
+    margin: float = 0.1,
+    points: np.ndarray | None = None,
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Axis limits that hold every obstacle zone, the goal and the arm at all ``qs``.
+
+    Args:
+        scene: The scene.
+        qs: (K, N) configurations [rad].
+        margin: Padding on every side [m].
+        points: Optional (P, 2) further points to hold, e.g. an end-effector path [m].
+
+    Returns:
+        ``((x_min, x_max), (y_min, y_max))`` [m].
+    """
+    pts = [_joints(scene.robot, q) for q in np.atleast_2d(qs)]
+    reach = scene.radii + (scene.rho1 if scene.rho1 is not None else scene.rho0)
+    pts.append(scene.obstacles - reach[:, None])
+    pts.append(scene.obstacles + reach[:, None])
+    pts.append(scene.goal[None] + np.array([[-1.0], [1.0]]) * scene.tolerance)
+    if points is not None:
+        pts.append(np.asarray(points, dtype=float).reshape(-1, 2))
+    allp = np.concatenate(pts)
+    lo, hi = allp.min(axis=0) - margin, allp.max(axis=0) + margin
+    return (float(lo[0]), float(hi[0])), (float(lo[1]), float(hi[1]))
+
+
+def draw_scene(
+    ax: Axes,
+    robot: PlanarChain,
+    q: np.ndarray,
+    obstacles: np.ndarray,
+    goal: np.ndarray,
+    *,
+    rho0: float,
+    rho1: float | None = None,
+    tolerance: float = 0.02,
+    obstacle_radii: np.ndarray | None = None,
+    styles: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None = None,
+    limits: tuple[tuple[float, float], tuple[float, float]] | None = None,
+    legend: bool = False,
+) -> list[Line2D]:
+    """Draw obstacles, goal and one or more arm configurations on ``ax``.
+
+    Obstacles are red dots (or filled discs of their radius) inside a light disc of the
+    forbidden zone ``radius + rho0`` and a dashed circle at the influence distance
+    ``radius + rho1``; the goal is a green circle of the tolerance radius. The axes get
+    equal aspect, labels in metres, and limits that hold everything drawn.
+
+    Args:
+        ax: The axes.
+        robot: The planar chain.
+        q: (N,) one configuration or (K, N) several [rad].
+        obstacles: (M, 2) obstacle centres [m].
+        goal: (2,) goal position [m].
+        rho0: Forbidden distance [m].
+        rho1: Influence distance [m]; None draws no influence circle.
+        tolerance: Goal tolerance [m].
+        obstacle_radii: (M,) obstacle radii [m]; None means points.
+        styles: Line2D keyword arguments for the arms: one mapping for all, or one per
+            configuration. Defaults to a solid blue arm with joint markers.
+        limits: ``((x_min, x_max), (y_min, y_max))`` [m]; None fits the drawing.
+        legend: Add a legend of obstacle, zones, goal and labelled arms.
+
+    Returns:
+        The arm polylines, one per configuration, for animation or legends.
+    """
+    qs = np.atleast_2d(np.asarray(q, dtype=float))
+    obstacles = np.atleast_2d(np.asarray(obstacles, dtype=float))
+    radii = np.zeros(len(obstacles)) if obstacle_radii is None else np.asarray(obstacle_radii)
+    if styles is None:
+        styles = {}
+    per_arm = [styles] * len(qs) if isinstance(styles, Mapping) else list(styles)
+    if len(per_arm) != len(qs):
+        raise InputError("figure.styles", f"needs {len(qs)} styles, got {len(per_arm)}")
+
+    for c, r in zip(obstacles, radii, strict=True):
+        ax.add_patch(Circle(c, r + rho0, facecolor=_OBSTACLE_COLOR, alpha=0.18, lw=0, zorder=1))
+        if rho1 is not None:
+            ax.add_patch(
+                Circle(c, r + rho1, fill=False, edgecolor=_OBSTACLE_COLOR, lw=0.7, ls="--",
+                       alpha=0.7, zorder=1)
+            )
+        if r > 0:
+            ax.add_patch(Circle(c, r, facecolor=_OBSTACLE_COLOR, lw=0, zorder=2))
+    ax.plot(obstacles[:, 0], obstacles[:, 1], "o", color=_OBSTACLE_COLOR, ms=3, zorder=2)
+    ax.add_patch(Circle(goal, tolerance, fill=False, edgecolor=_GOAL_COLOR, lw=1.5, zorder=4))
+    ax.plot(*goal, "+", color=_GOAL_COLOR, ms=5, mew=1.2, zorder=4)
+
+    lines = []
+    for qi, st in zip(qs, per_arm, strict=True):
+        p = _joints(robot, qi)
+        kw = {**_ARM_DEFAULTS, **cbook.normalize_kwargs(st, Line2D)}
+        (line,) = ax.plot(p[:, 0], p[:, 1], **kw)
+        lines.append(line)
+    ax.plot(*robot.base, "s", color="k", ms=4, zorder=5)
+
+    ax.set_aspect("equal", adjustable="box")
+    ax.xaxis.set_major_locator(MaxNLocator(nbins=5))
+    if limits is None:
+        scene = SceneGeometry(robot, obstacles, goal, rho0, rho1, tolerance, radii)
+        limits = scene_limits(scene, qs)
+    ax.set_xlim(*limits[0])
+    ax.set_ylim(*limits[1])
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    if legend:
+        scene_legend(ax, rho0, rho1, tolerance, lines)
+    return lines
+
+
+def scene_legend(
+    ax: Axes,
+    rho0: float,
+    rho1: float | None,
+    tolerance: float,
+    extra: Sequence[Any] = (),
+) -> None:
+    """A legend, right of the axes, of what :func:`draw_scene` draws.
+
+    Args:
+        ax: The axes.
+        rho0: Forbidden distance [m].
+        rho1: Influence distance [m] or None.
+        tolerance: Goal tolerance [m].
+        extra: Further artists; those with a label (not starting with ``_``) are listed.
+    """
+    handles = _scene_handles(rho0, rho1, tolerance)
+    handles += [a for a in extra if not str(a.get_label()).startswith("_")]
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.03, 1.0), borderaxespad=0.0)
+
+
+def _scene_handles(rho0: float, rho1: float | None, tolerance: float) -> list[Any]:
+    """Legend proxies for the obstacles, their zones and the goal."""
+    handles: list[Any] = [
+        Line2D([], [], ls="", marker="o", ms=3, color=_OBSTACLE_COLOR, label="Obstacle"),
+        Patch(facecolor=_OBSTACLE_COLOR, alpha=0.18, label=f"Forbidden zone, rho0 = {rho0:g} m"),
+    ]
+    if rho1 is not None:
+        handles.append(
+            Line2D([], [], ls="--", lw=0.7, color=_OBSTACLE_COLOR,
+                   label=f"Influence distance, rho1 = {rho1:g} m")
+        )
+    handles.append(
+        Line2D([], [], ls="", marker="o", mfc="none", ms=7, mew=1.5, color=_GOAL_COLOR,
+               label=f"Goal, tolerance {tolerance:g} m")
+    )
+    return handles
+
+
+def _draw(ax: Axes, scene: SceneGeometry, q: np.ndarray, **kwargs: Any) -> list[Line2D]:
+    """:func:`draw_scene` with the geometry taken from ``scene``."""
+    return draw_scene(
+        ax, scene.robot, q, scene.obstacles, scene.goal, rho0=scene.rho0, rho1=scene.rho1,
+        tolerance=scene.tolerance, obstacle_radii=scene.radii, **kwargs,
+    )
+
+
+def end_iteration(result: PlanResult) -> int:
+    """The iterate a figure shows as the end: first within tolerance, else the last."""
+    return result.goal_iteration if result.goal_iteration >= 0 else result.iterations
+
+
+def _outcome(result: PlanResult) -> str:
+    """``goal reached`` or ``not reached: reason``."""
+    return "goal reached" if result.goal_iteration >= 0 else f"not reached: {result.reason}"
+
+
+# ---------------------------------------------------------------- Fig. 1, Fig. 2
+
+
+@_styled
+def fig1_sequence(
+    path: Path, result: PlanResult, scene: SceneGeometry, n_configurations: int = 10
+) -> Path:
+    """Fig. 1: the arm at evenly spaced iterates of one run, later ones more opaque.
+
+    Args:
+        path: Output PNG.
+        result: The run (the paper shows Test 2 with Newton's method).
+        scene: The scene.
+        n_configurations: How many iterates to draw, start and end included.
+
+    Returns:
+        ``path``.
+    """
+    end = end_iteration(result)
+    idx = np.unique(np.linspace(0, end, n_configurations).round().astype(int))
+    alphas = np.linspace(0.2, 1.0, len(idx))
+    color = _method_color("newton")
+    styles = [{"color": color, "alpha": float(a), "ms": 1.5, "lw": 1.1} for a in alphas]
+    styles[-1] = {**styles[-1], "label": f"Iteration {end}, {_outcome(result)}", "lw": 1.6}
+    styles[0] = {**styles[0], "label": "Iteration 0 (start)"}
+    path_ee = result.p_ee[: end + 1]
+    fig = _figure(8.0, 5.6)
+    ax = fig.add_subplot()
+    lines = _draw(ax, scene, result.q[idx], styles=styles,
+                  limits=scene_limits(scene, result.q[idx], points=path_ee))
+    (trace,) = ax.plot(*path_ee.T, ":", color="0.3", lw=0.9, label="End-effector path")
+    scene_legend(ax, scene.rho0, scene.rho1, scene.tolerance, [*lines, trace])
+    ax.set_title(f"Sequence of {len(idx)} configurations, iterations 0 to {end}")
+    return _save(fig, path)
+
+
+@_styled
+def fig2_final_configurations(
+    path: Path, newton: PlanResult, gd: PlanResult, scene: SceneGeometry
+) -> Path:
+    """Fig. 2: start (dashed), final Newton (blue) and final gradient (red) arms.
+
+    Args:
+        path: Output PNG.
+        newton: Test 1 run with Newton's method.
+        gd: Test 1 run with gradient descent, from the same start.
+        scene: The scene.
+
+    Returns:
+        ``path``.
+    """
+    q = np.stack((newton.q[0], newton.q[-1], gd.q[-1]))
+    styles = [
+        {**_START_STYLE, "marker": "", "label": "Start"},
+        {"color": _method_color("newton"),
+         "label": f"Newton, iteration {newton.iterations}, {_outcome(newton)}"},
+        {"color": _method_color("gd"),
+         "label": f"Gradient descent, iteration {gd.iterations}, {_outcome(gd)}"},
+    ]
+    fig = _figure(8.0, 5.6)
+    ax = fig.add_subplot()
+    _draw(ax, scene, q, styles=styles, legend=True)
+    ax.set_title("Test 1: final configurations")
+    return _save(fig, path)
+
+
+# ---------------------------------------------------------------- Figs. 3-6
+
+
+def _fig_joints(path: Path, result: PlanResult, title: str) -> Path:
+    n = result.q.shape[1]
+    it = np.arange(len(result.q))
+    colors = mpl.colormaps["turbo"](np.linspace(0.05, 0.95, n))
+    fig = _figure(7.2, 4.0)
+    ax = fig.add_subplot()
+    for j in range(n):
+        ax.plot(it, result.q[:, j], color=colors[j], lw=1.0, label=f"q{j + 1}")
+    ax.set_xlabel("Iteration")
+    ax.set_ylabel("Joint angle [rad]")
+    ax.set_xlim(0, max(it[-1], 1))
+    ax.set_title(f"{title}: {result.iterations} iterations, {_outcome(result)}")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), ncols=1 if n <= 16 else 2,
+              borderaxespad=0.0, handlelength=1.2)
+    return _save(fig, path)
+
+
+@_styled
+def fig3_joints_newton(path: Path, result: PlanResult) -> Path:
+    """Fig. 3: every joint angle [rad] against iteration, Newton's method (Test 1).
+
+    Args:
+        path: Output PNG.
+        result: The Newton run.
+
+    Returns:
+        ``path``.
+    """
+    return _fig_joints(path, result, "Test 1: joint angles, Newton")
+
+
+@_styled
+def fig4_joints_gd(path: Path, result: PlanResult) -> Path:
+    """Fig. 4: every joint angle [rad] against iteration, gradient descent (Test 1).
+
+    Args:
+        path: Output PNG.
+        result: The gradient-descent run.
+
+    Returns:
+        ``path``.
+    """
+    return _fig_joints(path, result, "Test 1: joint angles, gradient descent")
+
+
+def count_sign_flips(x: np.ndarray, eps: float = 1e-12) -> int:
+    """How often the increment of ``x`` reverses direction (the zig-zag of Figs. 5-6).
+
+    Args:
+        x: (T + 1,) a recorded coordinate, e.g. joint 1 [rad].
+        eps: Increments with ``|dx| <= eps`` count as no move and are skipped.
+
+    Returns:
+        The number of consecutive nonzero increments with opposite signs.
+    """
+    dx = np.diff(np.asarray(x, dtype=float))
+    s = np.sign(dx[np.abs(dx) > eps])
+    return int(np.count_nonzero(s[1:] != s[:-1]))
+
+
+def _fig_joint1(path: Path, result: PlanResult, title: str, color: str, window: int) -> Path:
+    stop = min(window, result.iterations)
+    it = np.arange(stop + 1)
+    q1 = result.q[: stop + 1, 0]
+    flips = count_sign_flips(q1)
+    fig = _figure(7.0, 4.8)
+    top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=(3, 2))
+    top.plot(it, q1, color=color, lw=1.0, marker="." if stop <= 120 else "", ms=3)
+    # The window's own range, so a small zig-zag on a large drift stays visible.
+    span = max(float(np.ptp(q1)), 1e-9)
+    top.set_ylim(q1.min() - 0.08 * span, q1.max() + 0.08 * span)
+    top.set_ylabel("q1 [rad]")
+    bottom.axhline(0.0, color="k", lw=0.7)
+    bottom.plot(it[1:], np.diff(q1), color=color, lw=0.8)
+    bottom.set_ylabel("Δq1 per iteration [rad]")
+    bottom.set_xlabel("Iteration")
+    bottom.set_xlim(0, max(stop, 1))
+    top.set_title(
+        f"{title}, iterations 0-{stop}: {flips} sign flips of Δq1\n"
+        f"({count_sign_flips(result.q[:, 0])} in the whole run of {result.iterations}"
+        f" iterations, {_outcome(result)})"
+    )
+    return _save(fig, path)
+
+
+@_styled
+def fig5_joint1_newton(path: Path, result: PlanResult, window: int = 300) -> Path:
+    """Fig. 5: close-up of joint 1 [rad] and its increments, Newton's method (Test 1).
+
+    Args:
+        path: Output PNG.
+        result: The Newton run.
+        window: Iterations shown from the start (the whole run when shorter); use the
+            same value as for :func:`fig6_joint1_gd`.
+
+    Returns:
+        ``path``.
+    """
+    return _fig_joint1(path, result, "Joint 1, Newton", _method_color("newton"), window)
+
+
+@_styled
+def fig6_joint1_gd(path: Path, result: PlanResult, window: int = 300) -> Path:
+    """Fig. 6: close-up of joint 1 [rad] and its increments, gradient descent (Test 1).
+
+    Args:
+        path: Output PNG.
+        result: The gradient-descent run.
+        window: Iterations shown from the start (the whole run when shorter).
+
+    Returns:
+        ``path``.
+    """
+    return _fig_joint1(path, result, "Joint 1, gradient descent", _method_color("gd"), window)
+
+
+# ---------------------------------------------------------------- Figs. 7-8
+
+
+def _fig_last_link(path: Path, result: PlanResult, title: str, influence: float | None) -> Path:
+    c = result.clearance_last_link
+    it = np.arange(len(c))
+    m = c.shape[1]
+    colors = (mpl.colormaps["tab10"](np.arange(m)) if m <= 10
+              else mpl.colormaps["turbo"](np.linspace(0.05, 0.95, m)))
+    k, j = np.unravel_index(int(np.argmin(c)), c.shape)
+    cmin = float(c[k, j])
+    # The top panel shows every obstacle; the bottom one zooms in on the repulsion band.
+    band = max(influence if influence is not None else 0.0, 2.0 * cmin, 0.02) * 1.3
+    fig = _figure(7.2, 5.2)
+    full, zoom = fig.subplots(2, 1, sharex=True, height_ratios=(1, 1))
+    for ax in (full, zoom):
+        for jj in range(m):
+            ax.plot(it, c[:, jj], color=colors[jj], lw=1.0, label=f"j = {jj + 1}")
+        ax.axhline(0.0, color="k", lw=1.0, label="ρ = ρ0 (forbidden)")
+        if influence is not None:
+            ax.axhline(influence, color="0.4", lw=0.8, ls="--", label="ρ = ρ1 (influence)")
+        ax.set_ylabel("ρ(15, j) - ρ0 [m]" if result.q.shape[1] == 15 else "ρ(last, j) - ρ0 [m]")
+    zoom.set_ylim(-0.1 * band, band)
+    zoom.plot(k, cmin, "o", mfc="none", color="k", ms=6, mew=1.2, zorder=5)
+    right = k > 0.6 * max(it[-1], 1)
+    zoom.annotate(
+        f"min {cmin:.4f} m (obstacle {j + 1}, iteration {k})",
+        (k, cmin), xytext=(0.35 if right else 0.65, 0.93), textcoords="axes fraction",
+        ha="center", va="top", fontsize=8, arrowprops={"arrowstyle": "->", "lw": 0.8},
+        bbox={"boxstyle": "round", "fc": "white", "ec": "0.6"},
+    )
+    zoom.set_xlim(0, max(it[-1], 1))
+    zoom.set_xlabel("Iteration")
+    zoom.set_title("Close-up of the repulsion band", fontsize=8)
+    fig.suptitle(f"{title}\n{result.iterations} iterations, {_outcome(result)}", fontsize=9)
+    fig.legend(*full.get_legend_handles_labels(), loc="outside right upper", handlelength=1.5)
+    return _save(fig, path)
+
+
+@_styled
+def fig7_last_link_newton(path: Path, result: PlanResult, influence: float | None = None) -> Path:
+    """Fig. 7: ``rho(last, j) - rho0`` [m] for every obstacle j, Newton's method.
+
+    Args:
+        path: Output PNG.
+        result: The Newton run (its ``clearance_last_link`` columns are plotted).
+        influence: ``rho1 - rho0`` [m] to mark where repulsion starts; None omits it.
+
+    Returns:
+        ``path``.
+    """
+    return _fig_last_link(
+        path, result, "Test 1: last link to each obstacle, Newton", influence
+    )
+
+
+@_styled
+def fig8_last_link_gd(path: Path, result: PlanResult, influence: float | None = None) -> Path:
+    """Fig. 8: ``rho(last, j) - rho0`` [m] for every obstacle j, gradient descent.
+
+    Args:
+        path: Output PNG.
+        result: The gradient-descent run.
+        influence: ``rho1 - rho0`` [m] to mark where repulsion starts; None omits it.
+
+    Returns:
+        ``path``.
+    """
+    return _fig_last_link(
+        path, result, "Test 1: last link to each obstacle, gradient descent", influence
+    )
+
+
+# ---------------------------------------------------------------- Fig. 9 and the GIF
+
+
+def _all_limits(
+    results: Mapping[str, PlanResult], scene: SceneGeometry, samples: int = 60
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Shared limits over ``samples`` evenly spaced iterates of every run."""
+    qs = [r.q[np.unique(np.linspace(0, len(r.q) - 1, samples).round().astype(int))]
+          for r in results.values()]
+    return scene_limits(scene, np.concatenate(qs), margin=0.08)
+
+
+@_styled
+def fig9_timeline(
+    path: Path,
+    results: Mapping[str, PlanResult],
+    scene: SceneGeometry,
+    fractions: Sequence[float] = (0.0, 0.07, 0.2, 0.5, 1.0),
+) -> Path:
+    """Fig. 9: a grid of snapshots, one row per method, one column per stage of its run.
+
+    Column c of a row shows iterate ``round(fractions[c] * end)``, where ``end`` is the
+    iterate that reached the goal (else the last one). The default fractions are those
+    of the paper's momentum row (0, 550, 1500, 4200, 7928 of 7928).
+
+    Args:
+        path: Output PNG.
+        results: Runs by method key, in row order (the paper: newton, gd, momentum).
+        scene: The scene (Test 2).
+        fractions: Stages of each run in [0, 1], one per column.
+
+    Returns:
+        ``path``.
+    """
+    fr = np.asarray(fractions, dtype=float)
+    if fr.ndim != 1 or fr.size == 0 or np.any((fr < 0) | (fr > 1)):
+        raise InputError("figure.fractions", "must be numbers in [0, 1]")
+    limits = _all_limits(results, scene)
+    rows, cols = len(results), len(fr)
+    w = 2.0 * cols
+    h = w / cols * (limits[1][1] - limits[1][0]) / (limits[0][1] - limits[0][0]) * rows + 0.9
+    fig = _figure(w, min(h, 14.0))
+    axes = np.atleast_2d(fig.subplots(rows, cols, sharex=True, sharey=True, squeeze=False))
+    for r, (key, res) in enumerate(results.items()):
+        end = end_iteration(res)
+        for c, f in enumerate(fr):
+            ax = axes[r, c]
+            k = int(round(f * end))
+            _draw(ax, scene, res.q[k], styles={"color": _method_color(key), "ms": 1.5},
+                  limits=limits)
+            title = f"Iteration: {k}"
+            if c == cols - 1:
+                title += f"\n{_outcome(res)}"
+            ax.set_title(title, fontsize=8)
+            ax.label_outer()
+            if c == 0:
+                ax.set_ylabel(f"{_method_label(key)}\ny [m]")
+    fig.suptitle("Test 2: time line of the three methods", fontsize=10)
+    fig.legend(handles=_scene_handles(scene.rho0, scene.rho1, scene.tolerance),
+               loc="outside lower center", ncols=4)
+    return _save(fig, path)
+
+
+def _gif_palette(colors: Sequence[str], levels: int = 12) -> Image.Image:
+    """A fixed palette: each colour blended towards white, plus a grey ramp.
+
+    One palette built from the colours drawn keeps small marks such as the goal
+    circle (an adaptive palette merges them into grey) and never flickers between frames.
+    """
+    t = np.linspace(0.0, 1.0, levels)[:, None]
+    ramps = [np.asarray(mpl.colors.to_rgb(c))[None] * (1 - t) + t for c in colors]
+    greys = np.repeat(np.linspace(0.0, 1.0, 24)[:, None], 3, axis=1)
+    pal = (np.concatenate([*ramps, greys]) * 255).round().astype(np.uint8)[:256]
+    flat = pal.ravel().tolist()
+    flat += flat[-3:] * (256 - len(pal))
+    im = Image.new("P", (1, 1))
+    im.putpalette(flat)
+    return im
+
+
+def _frame_indices(
+    results: Mapping[str, PlanResult], n_frames: int, timeline: str
+) -> list[tuple[int, ...]]:
+    """Per frame, the iterate each run shows; consecutive duplicates removed."""
+    ends = np.array([end_iteration(r) for r in results.values()])
+    if timeline == "log":
+        # One shared clock: the same iteration k in every panel, spaced evenly in log(1 + k).
+        k = np.geomspace(1.0, ends.max() + 1.0, n_frames) - 1.0
+        k[0] = 0.0
+        idx = np.minimum(k.round().astype(int)[:, None], ends[None, :])
+    elif timeline == "progress":
+        f = np.linspace(0.0, 1.0, n_frames)
+        idx = (f[:, None] * ends[None, :]).round().astype(int)
+    else:
+        raise InputError("figure.timeline", f"must be 'log' or 'progress', got {timeline!r}")
+    frames = [tuple(int(v) for v in idx[0])]
+    for row in idx[1:]:
+        t = tuple(int(v) for v in row)
+        if t != frames[-1]:
+            frames.append(t)
+    return frames
+
+
+@_styled
+def fig_test2_side_by_side(
+    path: Path,
+    results: Mapping[str, PlanResult],
+    scene: SceneGeometry,
+    n_frames: int = 90,
+    timeline: str = "log",
+    frame_ms: int = 80,
+    hold_ms: int = 2000,
+    dpi: int = 80,
+) -> Path:
+    """Animated GIF of Test 2: one panel per method, all on one timeline.
+
+    Runs differ by orders of magnitude in length, so frames follow either a shared
+    iteration clock spaced evenly in ``log(1 + k)`` (``timeline="log"``: a finished run
+    holds its goal configuration while slower ones continue) or each run's own
+    normalised progress (``timeline="progress"``: all finish on the last frame).
+
+    Args:
+        path: Output GIF.
+        results: Runs by method key, in panel order.
+        scene: The scene.
+        n_frames: Frames sampled before removing repeats.
+        timeline: ``log`` or ``progress``.
+        frame_ms: Duration of one frame [ms].
+        hold_ms: Duration of the last frame [ms].
+        dpi: Render resolution [dots per inch]; 80 keeps the file near 1 MB.
+
+    Returns:
+        ``path``.
+    """
+    frames_idx = _frame_indices(results, n_frames, timeline)
+    limits = _all_limits(results, scene)
+    keys = list(results)
+    n = len(keys)
+    aspect = (limits[1][1] - limits[1][0]) / (limits[0][1] - limits[0][0])
+    fig = Figure(figsize=(3.2 * n, 3.2 * aspect + 0.9), dpi=dpi, layout="constrained")
+    canvas = FigureCanvasAgg(fig)
+    axes = fig.subplots(1, n, sharey=True, squeeze=False)[0]
+    arms, traces = [], []
+    for ax, key in zip(axes, keys, strict=True):
+        res = results[key]
+        (arm,) = _draw(ax, scene, res.q[0], styles={"color": _method_color(key), "ms": 2.0},
+                       limits=limits)
+        (trace,) = ax.plot(*res.p_ee[:1].T, ":", color="0.3", lw=0.9)
+        arms.append(arm)
+        traces.append(trace)
+        ax.label_outer()
+        ax.set_title(f"{_method_label(key)}\nIteration: 0", fontsize=9)
+    canvas.draw()
+    fig.set_layout_engine("none")  # freeze the layout so panels never jump between frames
+    # Blit: render the static scene once, then only the arms, traces and titles per frame.
+    moving = [*arms, *traces, *(ax.title for ax in axes)]
+    for artist in moving:
+        artist.set_animated(True)
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    images = []
+    for t in frames_idx:
+        canvas.restore_region(background)
+        for ax, key, arm, trace, k in zip(axes, keys, arms, traces, t, strict=True):
+            res = results[key]
+            p = _joints(scene.robot, res.q[k])
+            arm.set_data(p[:, 0], p[:, 1])
+            trace.set_data(res.p_ee[: k + 1, 0], res.p_ee[: k + 1, 1])
+            status = f", {_outcome(res)}" if k == end_iteration(res) and k > 0 else ""
+            ax.title.set_text(f"{_method_label(key)}\nIteration: {k}{status}")
+            for artist in (trace, arm, ax.title):
+                ax.draw_artist(artist)
+        images.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3].copy()))
+    palette = _gif_palette([*(_method_color(k) for k in keys), _OBSTACLE_COLOR, _GOAL_COLOR])
+    gif = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in images]
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    durations = [frame_ms] * (len(gif) - 1) + [hold_ms]
+    gif[0].save(path, save_all=True, append_images=gif[1:], duration=durations, loop=0,
+                optimize=False, disposal=1)
+    return path
+
+
+def write_all(
+    out_dir: Path,
+    test1: Mapping[str, PlanResult],
+    scene1: SceneGeometry,
+    test2: Mapping[str, PlanResult],
+    scene2: SceneGeometry,
+    window: int = 300,
+) -> list[Path]:
+    """Every figure and the GIF into ``out_dir``, under the paper's figure numbers.
+
+    Args:
+        out_dir: Output directory (created if missing).
+        test1: Test 1 runs with keys ``newton`` and ``gd``.
+        scene1: The Test 1 scene.
+        test2: Test 2 runs with keys ``newton``, ``gd`` and ``momentum`` (row order).
+        scene2: The Test 2 scene.
+        window: Iterations shown in Figs. 5 and 6.
+
+    Returns:
+        The written paths.
+    """
+    out = Path(out_dir)
+    infl = None if scene1.rho1 is None else scene1.rho1 - scene1.rho0
+    n1, g1 = test1["newton"], test1["gd"]
+    return [
+        fig1_sequence(out / "fig1_sequence.png", test2["newton"], scene2),
+        fig2_final_configurations(out / "fig2_final_configurations.png", n1, g1, scene1),
+        fig3_joints_newton(out / "fig3_joints_newton.png", n1),
+        fig4_joints_gd(out / "fig4_joints_gd.png", g1),
+        fig5_joint1_newton(out / "fig5_joint1_newton.png", n1, window),
+        fig6_joint1_gd(out / "fig6_joint1_gd.png", g1, window),
+        fig7_last_link_newton(out / "fig7_last_link_newton.png", n1, infl),
+        fig8_last_link_gd(out / "fig8_last_link_gd.png", g1, infl),
+        fig9_timeline(out / "fig9_timeline.png", test2, scene2),
+        fig_test2_side_by_side(out / "test2_side_by_side.gif", test2, scene2),
+    ]

@@ -1,0 +1,383 @@
+"""Build engine objects from a scene table: robot, obstacles, fields, problem and settings.
+
+Robot and obstacle types are registries: a type is a name and a builder that checks its
+own keys (with the helpers of :mod:`newtonapf.scene.schema`) and makes the engine object.
+Only ``planar`` robots and ``circle`` obstacles are built in; other modules add more with
+:func:`register_robot_type` and :func:`register_obstacle_type`.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from newtonapf.defaults import default_k_rep
+from newtonapf.errors import CollisionAtStartError, InputError
+from newtonapf.fields.attraction import PositionAttraction
+from newtonapf.fields.barrier import Barrier
+from newtonapf.fields.field import Field
+from newtonapf.fields.joint_limits import JointLimitRepulsion
+from newtonapf.fields.repulsion import ObstacleRepulsion
+from newtonapf.fields.self_collision import SelfCollisionRepulsion
+from newtonapf.geometry.obstacles import ObstacleSet, Spheres
+from newtonapf.geometry.proximity import World
+from newtonapf.kinematics.base import Robot
+from newtonapf.kinematics.planar import PlanarChain
+from newtonapf.problem import Problem
+from newtonapf.scene import schema
+from newtonapf.solver.newton import Damping
+from newtonapf.solver.run import SolverSettings, default_damping
+
+
+@dataclass(frozen=True, eq=False)
+class BuiltRobot:
+    """What a robot builder returns.
+
+    Attributes:
+        robot: The robot.
+        q0: (nq,) start configuration [rad].
+        config: The ``[robot]`` table, validated, with defaults filled.
+        default_obstacle: Obstacle type of an ``[[obstacles]]`` entry without ``type``.
+    """
+
+    robot: Robot
+    q0: np.ndarray
+    config: dict[str, Any]
+    default_obstacle: str
+
+
+@dataclass(frozen=True, eq=False)
+class BuiltObstacles:
+    """What an obstacle builder returns for a run of obstacles of its type.
+
+    Attributes:
+        obstacles: One group holding all of them, in order.
+        configs: Each obstacle's table, validated, with defaults filled.
+    """
+
+    obstacles: ObstacleSet
+    configs: list[dict[str, Any]]
+
+
+RobotBuilder = Callable[[Mapping[str, Any], str, Path], BuiltRobot]
+"""``(table, key, directory) -> BuiltRobot``; directory resolves relative file names."""
+
+ObstacleBuilder = Callable[[list[tuple[str, Mapping[str, Any]]], Robot], BuiltObstacles]
+"""``([(key, table), ...], robot) -> BuiltObstacles``, keys like ``"obstacles[3]"``."""
+
+ROBOT_TYPES: dict[str, RobotBuilder] = {}
+OBSTACLE_TYPES: dict[str, ObstacleBuilder] = {}
+
+
+def register_robot_type(name: str, builder: RobotBuilder, replace: bool = False) -> None:
+    """Make ``robot.type = name`` build with ``builder``.
+
+    Raises:
+        ValueError: If ``name`` is taken and ``replace`` is False.
+    """
+    if name in ROBOT_TYPES and not replace:
+        raise ValueError(f"robot type {name!r} is already registered")
+    ROBOT_TYPES[name] = builder
+
+
+def register_obstacle_type(name: str, builder: ObstacleBuilder, replace: bool = False) -> None:
+    """Make ``obstacles[i].type = name`` build with ``builder``.
+
+    Raises:
+        ValueError: If ``name`` is taken and ``replace`` is False.
+    """
+    if name in OBSTACLE_TYPES and not replace:
+        raise ValueError(f"obstacle type {name!r} is already registered")
+    OBSTACLE_TYPES[name] = builder
+
+
+PLANAR_KEYS = ("type", "links", "link_length", "base", "q0", "link_radius", "lower", "upper")
+
+
+def build_planar(t: Mapping[str, Any], key: str, directory: Path) -> BuiltRobot:
+    """A :class:`PlanarChain` from a ``type = "planar"`` robot table."""
+    t = schema.table(
+        t, key, PLANAR_KEYS, required=("links", "link_length"),
+        what={"links": "an integer >= 2", "link_length": "a number or one per link [m]"},
+    )
+    n = schema.integer(t["links"], f"{key}.links", ge=2)
+    lengths = schema.scalar_or_vector(t["link_length"], f"{key}.link_length", n, "m", gt=0)
+    base = schema.vector(t.get("base", [0.0, 0.0]), f"{key}.base", 2, "m")
+    radius = schema.scalar_or_vector(
+        t.get("link_radius", 0.0), f"{key}.link_radius", n, "m", ge=0
+    )
+    limits = {}
+    for name, sign in (("lower", -1), ("upper", 1)):
+        v = t.get(name)
+        if v is not None:
+            v = schema.scalar_or_vector(v, f"{key}.{name}", n, "rad", allow_inf=sign)
+        limits[name] = v
+    lower = None if limits["lower"] is None else np.broadcast_to(limits["lower"], (n,))
+    upper = None if limits["upper"] is None else np.broadcast_to(limits["upper"], (n,))
+    if lower is not None and upper is not None:
+        bad = np.nonzero(lower >= upper)[0]
+        if bad.size:
+            i = int(bad[0])
+            raise InputError(
+                f"{key}.lower", f"joint {i + 1}: lower limit {lower[i]:g} must be below "
+                f"upper limit {upper[i]:g} [rad]",
+            )
+    robot = PlanarChain(
+        lengths, n_links=n, base=base, link_radius=radius, lower=lower, upper=upper
+    )
+    q0_spec = t.get("q0", "upright")
+    if isinstance(q0_spec, str):
+        if q0_spec != "upright":
+            raise InputError(
+                f"{key}.q0", f'must be "upright" or {n} angles [rad], got {q0_spec!r}'
+            )
+        q0 = robot.upright()
+    else:
+        q0_spec = schema.vector(q0_spec, f"{key}.q0", n, "rad")
+        q0 = np.array(q0_spec)
+    config = {
+        "type": "planar", "links": n, "link_length": lengths, "base": base, "q0": q0_spec,
+        "link_radius": radius, **limits,
+    }
+    return BuiltRobot(robot, q0, config, default_obstacle="circle")
+
+
+def build_circles(entries: list[tuple[str, Mapping[str, Any]]], robot: Robot) -> BuiltObstacles:
+    """One :class:`Spheres` group from ``type = "circle"`` obstacles (radius 0 is a point)."""
+    centers, radii, configs = [], [], []
+    for key, t in entries:
+        t = schema.table(
+            t, key, ("type", "center", "radius"), required=("center",),
+            what={"center": "2 numbers [m]"},
+        )
+        if robot.dim != 2:
+            raise InputError(f"{key}.type", f"'circle' needs a planar robot, not {robot.dim}-D")
+        center = schema.vector(t["center"], f"{key}.center", 2, "m")
+        radius = schema.number(t.get("radius", 0.0), f"{key}.radius", "m", ge=0)
+        centers.append(center)
+        radii.append(radius)
+        configs.append({"type": "circle", "center": center, "radius": radius})
+    return BuiltObstacles(Spheres(np.array(centers), np.array(radii)), configs)
+
+
+register_robot_type("planar", build_planar)
+register_obstacle_type("circle", build_circles)
+
+
+def _robot(t: Any, directory: Path) -> BuiltRobot:
+    if not isinstance(t, Mapping):
+        raise InputError("robot", f"must be a table, got {schema.describe(t)}")
+    if "type" not in t:
+        raise InputError("robot.type", f"is required; one of {', '.join(sorted(ROBOT_TYPES))}")
+    kind = schema.choice(t["type"], "robot.type", ROBOT_TYPES)
+    return ROBOT_TYPES[kind](t, "robot", directory)
+
+
+def _obstacles(value: Any, built: BuiltRobot) -> tuple[list[ObstacleSet], list[dict[str, Any]]]:
+    """Obstacle groups, one per run of consecutive obstacles of one type (keeps the order)."""
+    if not isinstance(value, list):
+        raise InputError(
+            "obstacles", f"must be an array of tables ([[obstacles]]), got {schema.describe(value)}"
+        )
+    runs: list[tuple[str, list[tuple[str, Mapping[str, Any]]]]] = []
+    for i, t in enumerate(value):
+        key = f"obstacles[{i}]"
+        if not isinstance(t, Mapping):
+            raise InputError(key, f"must be a table, got {schema.describe(t)}")
+        kind = schema.choice(t.get("type", built.default_obstacle), f"{key}.type", OBSTACLE_TYPES)
+        if runs and runs[-1][0] == kind:
+            runs[-1][1].append((key, t))
+        else:
+            runs.append((kind, [(key, t)]))
+    groups, configs = [], []
+    for kind, entries in runs:
+        out = OBSTACLE_TYPES[kind](entries, built.robot)
+        groups.append(out.obstacles)
+        configs.extend(out.configs)
+    return groups, configs
+
+
+def _fill_gains(field: dict[str, Any]) -> None:
+    """Default every absent gain to :func:`newtonapf.defaults.default_k_rep`."""
+    k_att = field["k_att"]
+    if field["k_rep"] is None:
+        field["k_rep"] = float(default_k_rep(k_att, field["rho0"], field["rho1"]))
+    for name in ("self_collision", "joint_limits"):
+        sub = field[name]
+        if sub["k"] is None:
+            sub["k"] = float(default_k_rep(k_att, sub["rho0"], sub["rho1"]))
+
+
+def build_problem(
+    robot: Robot, obstacles: list[ObstacleSet], goal: Mapping[str, Any], field: Mapping[str, Any]
+) -> Problem:
+    """The problem from a robot, obstacle groups and validated, filled goal and field tables."""
+    repulsion = field["repulsion"]
+    self_cfg, jl_cfg = field["self_collision"], field["joint_limits"]
+    world = World(robot, obstacles, self_collision=self_cfg["enabled"])
+    fields: list[Field] = [
+        ObstacleRepulsion(
+            Barrier(field["rho0"], field["rho1"], field["k_rep"], repulsion, name="field")
+        )
+    ]
+    if self_cfg["enabled"]:
+        fields.append(SelfCollisionRepulsion(Barrier(
+            self_cfg["rho0"], self_cfg["rho1"], self_cfg["k"], repulsion,
+            name="field.self_collision",
+        )))
+    if jl_cfg["enabled"] and robot.has_limits:
+        fields.append(JointLimitRepulsion(
+            Barrier(jl_cfg["rho0"], jl_cfg["rho1"], jl_cfg["k"], repulsion,
+                    name="field.joint_limits"),
+            robot.lower, robot.upper,
+        ))
+    return Problem(
+        robot, world, PositionAttraction(np.array(goal["position"]), field["k_att"]), fields,
+        rho0=field["rho0"], self_rho0=self_cfg["rho0"],
+        full_hessian=field["hessian"] == "full",
+    )
+
+
+def build_settings(solver: Mapping[str, Any], tolerance: float) -> SolverSettings:
+    """Solver settings from a validated ``[solver]`` table and the goal tolerance [m].
+
+    An empty ``damping`` table leaves the damping to the step policy; keys given override
+    that policy's default.
+    """
+    rest = {k: v for k, v in solver.items() if k != "damping"}
+    damping = None
+    if solver["damping"]:
+        damping = dataclasses.replace(default_damping(solver["step"]), **solver["damping"])
+    return SolverSettings(**rest, damping=damping, tolerance=tolerance)
+
+
+def check_joint_start(problem: Problem, q0: np.ndarray, field: Mapping[str, Any]) -> None:
+    """Refuse a start within ``field.joint_limits.rho0`` of a limit (infinite potential).
+
+    :meth:`Problem.check_start` only refuses a start outside the limits.
+    """
+    jl = field["joint_limits"]
+    robot = problem.robot
+    if not (jl["enabled"] and robot.has_limits):
+        return
+    margins = problem.joint_margins(q0)
+    j = int(np.argmin(margins))
+    if margins[j] <= jl["rho0"]:
+        raise CollisionAtStartError(
+            "robot.q0",
+            f"joint {j + 1} is {margins[j]:.4g} rad from its limit, within "
+            f"field.joint_limits.rho0 = {jl['rho0']:.4g} rad",
+            float(margins[j] - jl["rho0"]),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """A loaded scene, ready to solve: ``solve(scene.problem, scene.q0, scene.settings)``.
+
+    Attributes:
+        name: Display name.
+        path: The file it was read from, None when built from a table.
+        problem: The planning problem.
+        q0: (nq,) start configuration [rad], checked clear of every forbidden zone.
+        settings: Solver settings.
+        config: The validated scene table with every default filled.
+    """
+
+    name: str
+    path: Path | None
+    problem: Problem
+    q0: np.ndarray
+    settings: SolverSettings
+    config: dict[str, Any]
+
+    def with_overrides(
+        self, method: str | None = None, step: str | None = None, **solver_kw: Any
+    ) -> Scene:
+        """A copy with some ``[solver]`` keys replaced, validated like the scene's own.
+
+        Args:
+            method: ``newton`` | ``gd`` | ``momentum``; None keeps the scene's.
+            step: ``safeguarded`` | ``paper``; None keeps the scene's.
+            **solver_kw: Other ``[solver]`` keys; ``damping`` may be a table of
+                ``[solver.damping]`` keys or a :class:`Damping`.
+
+        Raises:
+            InputError: On an unknown key or an invalid value.
+        """
+        solver = copy.deepcopy(self.config["solver"])
+        if method is not None:
+            solver["method"] = method
+        if step is not None:
+            solver["step"] = step
+        damping = solver_kw.pop("damping", None)
+        if isinstance(damping, Damping):
+            damping = dataclasses.asdict(damping)
+        if damping is not None:
+            solver["damping"] = {**solver["damping"], **damping}
+        solver.update(solver_kw)
+        solver = schema.check_solver(solver)
+        config = copy.deepcopy(self.config)
+        config["solver"] = solver
+        settings = build_settings(solver, config["goal"]["tolerance"])
+        return dataclasses.replace(self, settings=settings, config=config)
+
+
+def scene_from_dict(
+    d: Mapping[str, Any], source: str = "<dict>", path: Path | None = None
+) -> Scene:
+    """Validate a scene table and build it.
+
+    Args:
+        d: The scene, as TOML would parse it.
+        source: Where it came from; the default name when it has none.
+        path: The file it was read from; relative file names resolve against its folder.
+
+    Returns:
+        The scene, its start configuration checked.
+
+    Raises:
+        InputError: On any invalid key or value (one line naming the dotted key).
+        UnknownNameError: On an unknown key, type or name (lists the valid ones).
+        CollisionAtStartError: When the start is inside a forbidden zone.
+    """
+    t = schema.check_top(d, source)
+    directory = path.parent if path is not None else Path.cwd()
+    built = _robot(t["robot"], directory)
+    groups, obstacle_cfgs = _obstacles(t.get("obstacles", []), built)
+    goal = schema.check_goal(t["goal"], built.robot.dim)
+    field = schema.check_field(t.get("field", {}))
+    _fill_gains(field)
+    solver = schema.check_solver(t.get("solver", {}))
+    name = t.get("name", Path(source).stem if path is not None else source)
+    problem = build_problem(built.robot, groups, goal, field)
+    settings = build_settings(solver, goal["tolerance"])
+    problem.check_start(built.q0)
+    check_joint_start(problem, built.q0, field)
+    config = {
+        "name": name, "robot": built.config, "goal": goal, "obstacles": obstacle_cfgs,
+        "field": field, "solver": solver,
+    }
+    return Scene(name, path, problem, built.q0, settings, config)
+
+
+__all__ = [
+    "OBSTACLE_TYPES",
+    "ROBOT_TYPES",
+    "BuiltObstacles",
+    "BuiltRobot",
+    "ObstacleBuilder",
+    "RobotBuilder",
+    "Scene",
+    "build_problem",
+    "build_settings",
+    "register_obstacle_type",
+    "register_robot_type",
+    "scene_from_dict",
+]

@@ -1,0 +1,111 @@
+"""A run's headline numbers as a JSON-able table, and its trajectory as CSV."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import os
+from typing import Any
+
+import numpy as np
+
+from newtonapf.fields.repulsion import ObstacleRepulsion
+from newtonapf.problem import Problem
+from newtonapf.solver.run import PlanResult, SolverSettings, default_damping
+
+
+def _finite(x: float) -> float | None:
+    """A float, or None for inf/NaN (JSON has neither)."""
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _min(a: np.ndarray) -> float:
+    """Minimum of an array, inf when it is empty."""
+    return float(np.min(a)) if np.size(a) else math.inf
+
+
+def sign_flips(x: np.ndarray) -> int:
+    """Number of consecutive increments of ``x`` that are both nonzero and of opposite sign.
+
+    Args:
+        x: (T + 1,) a joint angle along a run [rad].
+    """
+    d = np.diff(np.asarray(x, dtype=float))
+    return int(np.count_nonzero(d[1:] * d[:-1] < 0))
+
+
+def summarize(result: PlanResult, problem: Problem, settings: SolverSettings) -> dict[str, Any]:
+    """The run's outcome, safety margins, cost and the parameters used.
+
+    Clearances are ``rho - rho0``: how far the run stayed outside the forbidden zones.
+
+    Args:
+        result: The run.
+        problem: The problem it solved.
+        settings: The settings it was solved with.
+
+    Returns:
+        A table of plain Python values that :func:`json.dumps` accepts with
+        ``allow_nan=False``: an infinite or undefined value is None.
+
+        - ``converged``, ``reason``, ``iterations``, ``goal_iteration`` (-1: never),
+          ``settle_iterations`` (None unless the run settled).
+        - ``final_error`` [m]: ``|x_ef - x_goal|`` at the end.
+        - ``min_clearance`` [m]: over the run, of every link/obstacle and self pair.
+        - ``min_clearance_last_link`` [m]: over the run, of the last link to any obstacle
+          (the paper's Table 2).
+        - ``joint_limit_margin`` [rad]: over the run, None without limits.
+        - ``safety_cuts``: step halvings forced by the continuous collision check.
+        - ``joint1_sign_flips``: reversals of joint 1's motion, an oscillation count.
+        - ``seconds_per_iteration`` [s].
+        - ``parameters``: method, step, alpha [rad], max_step [rad], tolerance [m],
+          k_att [J/m^2], k_rep [J m], rho0 [m], rho1 [m], repulsion, hessian, damping.
+    """
+    min_clearance = min(_min(result.clearance_links), _min(result.clearance_self))
+    obstacle_field = next((f for f in problem.fields if isinstance(f, ObstacleRepulsion)), None)
+    barrier = obstacle_field.barrier if obstacle_field is not None else None
+    damping = settings.damping or default_damping(settings.step)
+    settle = result.settle_iterations
+    return {
+        "converged": bool(result.converged),
+        "reason": result.reason,
+        "iterations": int(result.iterations),
+        "final_error": _finite(result.final_error),
+        "min_clearance": _finite(min_clearance),
+        "min_clearance_last_link": _finite(_min(result.clearance_last_link)),
+        "joint_limit_margin": _finite(_min(result.joint_margin)),
+        "safety_cuts": int(result.safety_cuts),
+        "goal_iteration": int(result.goal_iteration),
+        "settle_iterations": None if settle < 0 else int(settle),
+        "joint1_sign_flips": sign_flips(result.q[:, 0]),
+        "seconds_per_iteration": _finite(result.seconds_per_iteration),
+        "parameters": {
+            "method": settings.method,
+            "step": settings.step,
+            "alpha": settings.alpha,
+            "max_step": settings.max_step,
+            "tolerance": settings.tolerance,
+            "k_att": problem.attraction.k_att,
+            "k_rep": barrier.gain if barrier is not None else None,
+            "rho0": problem.rho0,
+            "rho1": barrier.rho1 if barrier is not None else None,
+            "repulsion": barrier.profile if barrier is not None else None,
+            "hessian": "full" if problem.full_hessian else "paper",
+            "damping": dataclasses.asdict(damping),
+        },
+    }
+
+
+def write_trajectory_csv(path: str | os.PathLike[str], result: PlanResult) -> None:
+    """Write every iterate: header ``iteration,q1,...,qN``, row 0 is the start.
+
+    Angles [rad] are written with ``repr``, which reads back to the same float.
+    """
+    nq = result.q.shape[1]
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["iteration", *(f"q{i + 1}" for i in range(nq))])
+        for i, q in enumerate(result.q):
+            w.writerow([i, *(repr(float(v)) for v in q)])

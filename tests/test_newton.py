@@ -1,0 +1,312 @@
+"""The damped Newton step (eq. 2) and its damping rule."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.linalg import block_diag, orth
+
+from conftest import build_problem, random_cluttered_scene
+from newtonapf.assembly import Model
+from newtonapf.errors import InputError
+from newtonapf.kinematics import PlanarChain
+from newtonapf.solver.newton import Damping, newton_step
+
+DAMPINGS = (
+    Damping(),
+    Damping(shift=3.0, epsilon=0.0, lambda_max=0.0, floor=1e-6),
+    Damping(shift=1.5, epsilon=10.0, lambda_max=0.5, floor=1e-3),  # DLS term always on
+)
+
+
+def synthetic_model(rng, nq, blocks, kind, curvature=False):
+    """A factored model H = B^T D B with task blocks of the given sizes.
+
+    kind: ``pd`` (every block positive definite), ``indefinite`` (some negative
+    curvature, as next to an obstacle) or ``nsd`` (every block negative semidefinite).
+    """
+    mats = []
+    for i, k in enumerate(blocks):
+        a = rng.normal(size=(k, k))
+        s = a @ a.T + 0.1 * np.eye(k)
+        if kind == "nsd" or (kind == "indefinite" and i % 2 == 1):
+            s = -s
+        if kind == "indefinite" and k > 1 and i % 2 == 0:
+            w, v = np.linalg.eigh(s)
+            w[0] = -abs(w[0]) - 0.5  # a mixed block, like u'' n n^T + u' kappa (I - n n^T)
+            s = (v * w) @ v.T
+        mats.append(s)
+    d = block_diag(*mats)
+    b = rng.normal(size=(sum(blocks), nq))
+    y = rng.normal(size=sum(blocks))
+    c = None
+    if curvature:
+        c = rng.normal(size=(nq, nq))
+        c = 0.5 * (c + c.T)
+    return Model(0.0, b.T @ y, b, d @ b, c, scale=float(rng.uniform(0.5, 50.0)))
+
+
+def reference_spectrum(model):
+    """Eigenvalues of H on range(B^T) (low-rank path) or of H (dense path), ascending."""
+    h = model.hessian
+    if model.curvature is None and model.rows.shape[0] < model.g.size:
+        u = orth(model.rows.T)
+        return np.linalg.eigvalsh(u.T @ h @ u)
+    return np.linalg.eigvalsh(h)
+
+
+def expected_lambda(damping, w, scale):
+    """The rule of :class:`Damping`: a floor, the PD shift, and the DLS term.
+
+    ``lambda = floor s + shift max(0, -mu_min)
+    + lambda_max s (1 - (sigma_min / (epsilon s))^2)`` when ``sigma_min < epsilon s``,
+    with ``s`` the model's scale and ``sigma_min = min |mu|``.
+    """
+    lam = damping.floor * scale + damping.shift * max(0.0, -w[0])
+    sigma_min = np.abs(w).min()
+    eps = damping.epsilon * scale
+    if sigma_min < eps:
+        lam += damping.lambda_max * scale * (1 - (sigma_min / eps) ** 2)
+    return lam
+
+
+CASES = [
+    (15, (2, 2, 1, 2), "pd"),
+    (15, (2, 2, 1, 2), "indefinite"),
+    (15, (2, 1, 2), "nsd"),
+    (60, (2,) * 10, "indefinite"),
+    (8, (2,) * 6, "indefinite"),  # K = 12 >= nq: dense path
+    (8, (2,) * 6, "pd"),
+]
+
+
+@pytest.mark.parametrize(("nq", "blocks", "kind"), CASES)
+@pytest.mark.parametrize("damping", DAMPINGS)
+def test_step_equals_dense_solve_with_its_lambda(nq, blocks, kind, damping, rng):
+    for _ in range(3):
+        model = synthetic_model(rng, nq, blocks, kind)
+        step = newton_step(model, damping)
+        h = model.hessian
+        dense = np.linalg.solve(h + step.damping * np.eye(nq), -model.g)
+        np.testing.assert_allclose(step.dq, dense, rtol=1e-8, atol=1e-12 * np.abs(dense).max())
+
+
+@pytest.mark.parametrize(("nq", "blocks", "kind"), CASES)
+@pytest.mark.parametrize("damping", DAMPINGS)
+def test_lambda_follows_documented_rule(nq, blocks, kind, damping, rng):
+    model = synthetic_model(rng, nq, blocks, kind)
+    step = newton_step(model, damping)
+    w = reference_spectrum(model)
+    expected = expected_lambda(damping, w, model.scale)
+    np.testing.assert_allclose(step.damping, expected, rtol=1e-8, atol=1e-12)
+    if kind == "pd":
+        assert step.damping <= (damping.floor + damping.lambda_max) * model.scale * (1 + 1e-12)
+        assert step.damping >= damping.floor * model.scale
+    else:
+        assert w[0] < 0  # the case is really indefinite
+        assert step.damping >= damping.shift * abs(w[0])
+
+
+@pytest.mark.xfail(
+    reason="BUG: the dense path (nq/2 <= K < nq) reports mu_min/mu_max of H over all of "
+    "R^nq (null-space zeros included), not on the span of the task rows as documented",
+    strict=True,
+)
+def test_reported_spectrum_is_on_span_of_task_rows(rng):
+    damping = Damping(lambda_max=0.1)  # > 0: no Cholesky shortcut, a spectrum is reported
+    for nq, blocks in ((15, (2, 2, 2, 1)), (15, (2, 2, 1)), (30, (2,) * 8)):
+        model = synthetic_model(rng, nq, blocks, "pd")
+        step = newton_step(model, damping)
+        w = reference_spectrum(model)
+        np.testing.assert_allclose((step.mu_min, step.mu_max), (w[0], w[-1]), rtol=1e-9)
+
+
+@pytest.mark.xfail(
+    reason="BUG: with nq/2 <= K < nq the dense eigenproblem's null-space eigenvalues are "
+    "rounding noise ~1e-16 |H|; once |H| >> scale (any active repulsion) they exceed the "
+    "1e-12 * scale cut, count as sigma_min, and the full DLS term lambda_max * scale is "
+    "added although H is well conditioned on the span of the task rows",
+    strict=True,
+)
+def test_no_dls_damping_when_repulsion_dominates_a_well_conditioned_h(rng):
+    damping = Damping(lambda_max=0.2)
+    for _ in range(5):
+        m = synthetic_model(rng, 15, (2, 2, 2, 1), "pd")  # K = 7 of nq = 15
+        # Repulsion curvature 1e4 times the goal's, as next to an obstacle.
+        model = Model(0.0, m.g, m.rows, 1e4 * m.drows, None, scale=1.0)
+        w = reference_spectrum(model)
+        assert w[0] > damping.epsilon * model.scale  # far from singular on the span
+        step = newton_step(model, damping)
+        np.testing.assert_allclose(step.damping, damping.floor * model.scale, rtol=1e-6)
+
+
+def test_dls_term_grows_as_smallest_eigenvalue_falls(rng):
+    # Two models identical but for the size of one eigenvalue, both positive definite:
+    # lambda must rise as sigma_min drops below epsilon * scale, up to lambda_max * scale.
+    damping = Damping(epsilon=0.1, lambda_max=0.2, floor=1e-9)
+    b = np.linalg.qr(rng.normal(size=(12, 3)))[0].T  # orthonormal rows: H's spectrum is d
+    lams = []
+    for small in (1.0, 0.08, 0.05, 0.01, 0.0001):
+        d = np.diag([small, 2.0, 3.0])
+        model = Model(0.0, b.T @ np.ones(3), b, d @ b, None, scale=1.0)
+        lams.append(newton_step(model, damping).damping)
+    lams = np.array(lams)
+    assert lams[0] == pytest.approx(1e-9)  # sigma_min above epsilon: floor only
+    assert np.all(np.diff(lams) > 0)
+    assert lams[-1] == pytest.approx(0.2, rel=1e-6)
+
+
+@pytest.mark.parametrize(("nq", "blocks", "kind"), [c for c in CASES if c[2] != "pd"])
+@pytest.mark.parametrize("damping", DAMPINGS)
+def test_damped_hessian_is_positive_definite_for_indefinite_h(nq, blocks, kind, damping, rng):
+    model = synthetic_model(rng, nq, blocks, kind)
+    h = model.hessian
+    assert np.linalg.eigvalsh(h)[0] < 0
+    step = newton_step(model, damping)
+    w = np.linalg.eigvalsh(h + step.damping * np.eye(nq))
+    assert w[0] > 0
+    # The most negative direction ends with curvature lambda - |mu_min|
+    # >= (shift - 1) |mu_min|, not ~0.
+    np.testing.assert_allclose(w[0], step.damping - abs(step.mu_min), rtol=1e-6)
+    assert w[0] >= (damping.shift - 1) * abs(step.mu_min) * (1 - 1e-9)
+    assert model.g @ step.dq < 0  # a descent direction
+
+
+@pytest.mark.parametrize("kind", ("pd", "indefinite"))
+def test_curvature_path_equals_dense_solve(kind, rng):
+    model = synthetic_model(rng, 15, (2, 2, 1), kind, curvature=True)
+    step = newton_step(model, Damping())
+    h = model.hessian
+    w = np.linalg.eigvalsh(h)
+    np.testing.assert_allclose((step.mu_min, step.mu_max), (w[0], w[-1]), rtol=1e-9)
+    np.testing.assert_allclose(step.damping, expected_lambda(Damping(), w, model.scale),
+                               rtol=1e-9)
+    dense = np.linalg.solve(h + step.damping * np.eye(15), -model.g)
+    np.testing.assert_allclose(step.dq, dense, rtol=1e-8)
+    assert np.linalg.eigvalsh(h + step.damping * np.eye(15))[0] > 0
+
+
+def test_zero_gradient_gives_zero_step(rng):
+    model = synthetic_model(rng, 10, (2, 2), "indefinite")
+    zero = Model(model.value, np.zeros(10), model.rows, model.drows, None)
+    step = newton_step(zero, Damping())
+    assert np.all(step.dq == 0)
+    # Also from a real problem: at the goal with nothing near, g is exactly zero.
+    chain = PlanarChain(0.1, n_links=8)
+    q = rng.uniform(-0.5, 0.5, 8)
+    sc = build_problem(chain, np.array([[40.0, 40.0]]), 0.1, chain.state(q).p_world_ee, q)
+    model = sc.problem.model(sc.problem.evaluate(q))
+    assert np.all(model.g == 0)
+    assert np.all(newton_step(model, Damping()).dq == 0)
+
+
+@pytest.mark.parametrize("seed", (0, 1, 2))
+def test_real_problem_low_rank_step_equals_dense_solve(seed):
+    # Few circles, short influence: K < nq so the reduced eigenproblem is used.
+    sc = random_cluttered_scene(
+        np.random.default_rng(seed), n_links=30, n_obstacles=2, min_active=1,
+        min_self_active=0, joint_limit=None, bend=0.5,
+    )
+    ev = sc.problem.evaluate(sc.q0)
+    model = sc.problem.model(ev)
+    assert model.curvature is None and 0 < model.rows.shape[0] < 30
+    step = newton_step(model, Damping())
+    h = model.hessian
+    dense = np.linalg.solve(h + step.damping * np.eye(30), -model.g)
+    np.testing.assert_allclose(step.dq, dense, rtol=1e-7, atol=1e-12 * np.abs(dense).max())
+    assert np.linalg.eigvalsh(h + step.damping * np.eye(30))[0] > 0
+    assert model.g @ step.dq < 0
+
+
+def _rank_deficient_model():
+    """Three task rows spanning only two directions (a repeated row), H PD on that span.
+
+    A planar link with two obstacle contacts gives exactly this: its 4 rows lie in a
+    3-dimensional space, so B has fewer independent rows than rows.
+    """
+    r1 = np.zeros(10)
+    r1[:4] = 1.0
+    r2 = np.zeros(10)
+    r2[2:7] = [1.0, -1.0, 2.0, 0.5, 1.0]
+    b = np.stack((r1, r1, r2))
+    d = np.diag([1.0, 1.0, 1.0])
+    g = b.T @ np.array([1.0, 0.5, -1.0])
+    return Model(0.0, g, b, d @ b, None, scale=1.0)
+
+
+def test_rank_deficient_rows_keep_step_in_span_of_task_rows():
+    model = _rank_deficient_model()
+    step = newton_step(model, Damping())
+    # Exact reference in an orthonormal basis of range(B^T) (2-dimensional here).
+    u = orth(model.rows.T)
+    h = u.T @ model.hessian @ u
+    ref = -u @ np.linalg.solve(h + step.damping * np.eye(2), u.T @ model.g)
+    # A floor-sized lambda amplifies rounding along the null directions of the reduced
+    # problem by ~1 / (floor scale): 1e-6 relative is what that leaves.
+    np.testing.assert_allclose(step.dq, ref, rtol=1e-6, atol=1e-6 * np.abs(ref).max())
+
+
+def test_damping_uses_spectrum_on_span_of_task_rows_when_rows_are_dependent():
+    # Dependent rows (two contacts on one planar link) add directions to range(Q) that
+    # are outside the span of the task rows; they must not count as a singularity.
+    model = _rank_deficient_model()
+    damping = Damping(epsilon=0.1, lambda_max=0.1, floor=1e-9)
+    w = reference_spectrum(model)  # eigenvalues on range(B^T): 2 of them, both >= 1
+    assert w.size == 2 and w[0] > damping.epsilon * model.scale
+    step = newton_step(model, damping)
+    np.testing.assert_allclose(step.damping, expected_lambda(damping, w, model.scale), rtol=1e-6)
+
+
+def _near_stretched_step(bend, damping):
+    chain = PlanarChain(0.1, n_links=15)
+    q = chain.upright()
+    q[1:] += bend
+    sc = build_problem(chain, np.array([[50.0, 50.0]]), 0.0, np.array([0.7, 0.6]), q,
+                       self_collision=False)
+    model = sc.problem.model(sc.problem.evaluate(q))
+    return model, newton_step(model, damping)
+
+
+def test_dls_damping_is_full_close_to_the_stretched_pose():
+    damping = Damping(lambda_max=0.2)
+    for bend in (1e-3, 1e-4, 1e-5, 1e-6):
+        model, step = _near_stretched_step(bend, damping)
+        assert step.damping == pytest.approx(0.2 * model.scale, rel=1e-3)
+        assert np.linalg.norm(step.dq) < 1.0
+
+
+@pytest.mark.xfail(
+    reason="BUG: Damping.__call__ drops eigenvalues with |mu| <= 1e-12 * scale as 'exact "
+    "zeros'; a genuinely near-singular task (chain within ~3e-7 rad of stretched) then "
+    "gets no DLS damping and an undamped step of up to ~100 rad",
+    strict=True,
+)
+def test_dls_damping_keeps_growing_as_the_pose_approaches_singular():
+    # The rule: damping grows as sigma_min falls. Bends from 1e-6 down to 1e-8 rad bring
+    # the chain closer to the stretched (singular) pose, so lambda must not drop.
+    damping = Damping(lambda_max=0.2)
+    lams, norms = [], []
+    for bend in (1e-6, 1e-7, 3e-8, 1e-8):
+        model, step = _near_stretched_step(bend, damping)
+        lams.append(step.damping / model.scale)
+        norms.append(np.linalg.norm(step.dq))
+    assert np.all(np.diff(lams) >= -1e-12), lams
+    assert max(norms) < 1.0, norms
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "key"),
+    [
+        ({"shift": 1.0}, "solver.damping.shift"),
+        ({"shift": np.nan}, "solver.damping.shift"),
+        ({"epsilon": -0.1}, "solver.damping.epsilon"),
+        ({"lambda_max": np.nan}, "solver.damping.lambda_max"),
+        ({"floor": 0.0}, "solver.damping.floor"),
+        ({"floor": np.inf}, "solver.damping.floor"),
+    ],
+)
+def test_damping_rejects_invalid_parameters(kwargs, key):
+    with pytest.raises(InputError) as info:
+        Damping(**kwargs)
+    assert info.value.field == key
+    assert key in str(info.value)
