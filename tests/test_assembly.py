@@ -157,6 +157,19 @@ def test_full_minus_paper_hessian_is_the_arm_curvature(frozen):
     curvature = central_fd(lambda q: frozen.gradient(q, q_force=q0), q0, h=1e-6)
     assert_close(full - paper, curvature, rtol=1e-6, what="H_full - H_paper vs curvature")
     assert np.linalg.norm(curvature) > 1e-3 * np.linalg.norm(full)  # not vacuous
+    # The same from the robot's own point_curvature, summed over every control point:
+    # obstacle points, both points of self pairs (force -f on the second), the tip.
+    st = frozen.ev.state
+    f_att, f_ob, f_self = frozen.forces(q0)
+    ob, sp = frozen.ev.prox.obstacle, frozen.ev.prox.self_contacts
+    ob = ob.take(ob.rho < frozen.sc.obstacle_field.barrier.rho1)
+    api = (
+        st.point_curvature(ob.link, ob.point, f_ob)
+        + st.point_curvature(sp.link, sp.point, f_self)
+        + st.point_curvature(sp.other_link, sp.other_point, -f_self)
+        + st.ee_curvature(f_att)
+    )
+    assert_close(full - paper, api, rtol=1e-9, what="H_full - H_paper vs point_curvature sum")
 
 
 def test_paper_and_full_hessian_agree_at_goal_with_no_contacts(rng):

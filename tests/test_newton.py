@@ -43,7 +43,8 @@ def synthetic_model(rng, nq, blocks, kind, curvature=False):
     if curvature:
         c = rng.normal(size=(nq, nq))
         c = 0.5 * (c + c.T)
-    return Model(0.0, b.T @ y, b, d @ b, c, scale=float(rng.uniform(0.5, 50.0)))
+    return Model(value=0.0, g=b.T @ y, rows=b, drows=d @ b, curvature=c,
+                 scale=float(rng.uniform(0.5, 50.0)))
 
 
 def reference_spectrum(model):
@@ -133,7 +134,7 @@ def test_no_dls_damping_when_repulsion_dominates_a_well_conditioned_h(rng):
     for _ in range(5):
         m = synthetic_model(rng, 15, (2, 2, 2, 1), "pd")  # K = 7 of nq = 15
         # Repulsion curvature 1e4 times the goal's, as next to an obstacle.
-        model = Model(0.0, m.g, m.rows, 1e4 * m.drows, None, scale=1.0)
+        model = Model(value=0.0, g=m.g, rows=m.rows, drows=1e4 * m.drows, curvature=None, scale=1.0)
         w = reference_spectrum(model)
         assert w[0] > damping.epsilon * model.scale  # far from singular on the span
         step = newton_step(model, damping)
@@ -148,7 +149,7 @@ def test_dls_term_grows_as_smallest_eigenvalue_falls(rng):
     lams = []
     for small in (1.0, 0.08, 0.05, 0.01, 0.0001):
         d = np.diag([small, 2.0, 3.0])
-        model = Model(0.0, b.T @ np.ones(3), b, d @ b, None, scale=1.0)
+        model = Model(value=0.0, g=b.T @ np.ones(3), rows=b, drows=d @ b, curvature=None, scale=1.0)
         lams.append(newton_step(model, damping).damping)
     lams = np.array(lams)
     assert lams[0] == pytest.approx(1e-9)  # sigma_min above epsilon: floor only
@@ -188,7 +189,7 @@ def test_curvature_path_equals_dense_solve(kind, rng):
 
 def test_zero_gradient_gives_zero_step(rng):
     model = synthetic_model(rng, 10, (2, 2), "indefinite")
-    zero = Model(model.value, np.zeros(10), model.rows, model.drows, None)
+    zero = Model(value=model.value, g=np.zeros(10), rows=model.rows, drows=model.drows)
     step = newton_step(zero, Damping())
     assert np.all(step.dq == 0)
     # Also from a real problem: at the goal with nothing near, g is exactly zero.
@@ -231,7 +232,7 @@ def _rank_deficient_model():
     b = np.stack((r1, r1, r2))
     d = np.diag([1.0, 1.0, 1.0])
     g = b.T @ np.array([1.0, 0.5, -1.0])
-    return Model(0.0, g, b, d @ b, None, scale=1.0)
+    return Model(value=0.0, g=g, rows=b, drows=d @ b, curvature=None, scale=1.0)
 
 
 def test_rank_deficient_rows_keep_step_in_span_of_task_rows():

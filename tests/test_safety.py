@@ -12,7 +12,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import build_problem, chain_clearances, chain_self_distances
+from newtonapf.fields import PositionAttraction
+from newtonapf.geometry.proximity import World
 from newtonapf.kinematics import PlanarChain
+from newtonapf.problem import Problem
 from newtonapf.solver import SolverSettings, solve
 from newtonapf.solver.safety import step_is_safe
 
@@ -93,17 +96,27 @@ def test_random_steps_exercise_both_outcomes():
     assert approved >= 10 and rejected >= 10 and clear_end >= 3, total
 
 
-def test_rejects_a_step_that_jumps_over_a_point_obstacle():
+@pytest.mark.parametrize("frac", (0.55, 0.83, 0.99, 0.9999))
+@pytest.mark.parametrize("joint", (0, 1))
+def test_rejects_a_step_that_jumps_over_a_point_obstacle(frac, joint):
+    # A stretched 0.9 m arm turns joint 1 (or 2) by 90 degrees; a point obstacle sits on
+    # the swept arc, at `frac` of the arm beyond the turning joint. Near the tip the
+    # motion bound is nearly the point's true speed, so an advancement that trusts a
+    # bound even slightly too small overshoots the obstacle and lands clear beyond it.
     chain = PlanarChain(0.3, n_links=3)
-    obstacle = 0.5 * np.array([[np.cos(np.pi / 4), np.sin(np.pi / 4)]])
+    pivot = 0.3 * joint
+    reach = frac * (0.9 - pivot)
+    obstacle = np.array([[pivot, 0.0]]) + reach * np.array([[np.cos(np.pi / 4),
+                                                             np.sin(np.pi / 4)]])
     q = np.zeros(3)
-    sc = build_problem(chain, obstacle, 0.0, np.array([0.0, 0.9]), q, rho0=0.01, rho1=0.05,
+    sc = build_problem(chain, obstacle, 0.0, np.array([0.0, 0.9]), q, rho0=0.0, rho1=0.05,
                        self_collision=False)
     ev = sc.problem.evaluate(q)
-    dq = np.array([np.pi / 2, 0.0, 0.0])
-    # Both ends are 0.35 m clear; half way the arm passes straight through the obstacle.
-    assert ev.clearance.minimum > 0.3
-    assert sc.problem.evaluate(q + dq).clearance.minimum > 0.3
+    dq = np.zeros(3)
+    dq[joint] = np.pi / 2
+    # Both ends are clear; half way the arm passes straight through the obstacle.
+    assert ev.clearance.minimum > 0.2
+    assert sc.problem.evaluate(q + dq).clearance.minimum > 0.2
     ok, end, _ = step_is_safe(sc.problem, ev, dq)
     assert not ok and end is None
     # A fraction of it that stops short of the obstacle (at 45 - 10 degrees) is fine.
@@ -200,3 +213,22 @@ def test_runs_never_record_collisions_or_nan(method, step, seed):
     true = chain_clearances(sc.chain, res.q, sc.spheres.centers, sc.spheres.radii)
     np.testing.assert_allclose(res.clearance_links, true.min(axis=2) - sc.problem.rho0,
                                atol=1e-9)
+
+
+@pytest.mark.xfail(
+    reason="BUG: without a SelfCollisionRepulsion field Problem asks World for self "
+    "closest points within self_reach = 0, so far pairs keep the bounding-sphere lower "
+    "bound, and Clearance compares that bound with self_rho0: a collision-free start is "
+    "refused (CollisionAtStartError) and safe steps are rejected",
+    strict=True,
+)
+def test_hard_self_collision_check_without_repulsion_field_has_no_false_alarm():
+    chain = PlanarChain(0.1, n_links=3)
+    q = np.array([0.0, 1.4, 1.4])  # links 1 and 3 are 0.1 m apart
+    true = World(chain, [], True).proximity(chain.state(q), 0.0, np.inf).self_rho
+    assert true[0] > 0.09
+    world = World(chain, [], self_collision=True)
+    problem = Problem(chain, world, PositionAttraction(np.zeros(2)), [], rho0=0.0,
+                      self_rho0=0.03)
+    assert problem.evaluate(q).clearance.safe
+    problem.check_start(q)

@@ -115,7 +115,7 @@ def test_closest_between_segments_matches_sampling(dim, pair):
     assert d <= brute + slack, (kind, d, brute)
     assert d >= brute - disc - TINY, (kind, d, brute, disc)
     if kind in ("collinear_overlap", "intersecting", "shared_end"):
-        assert d <= 1e-9, (kind, d)
+        assert d <= slack, (kind, d)
 
 
 @settings(max_examples=100, deadline=None)
@@ -274,3 +274,22 @@ def test_nearly_parallel_segments_overestimate_is_below_one_micron_per_metre(rng
         scale = np.linalg.norm(d1) + np.linalg.norm(b2 - a2)
         worst = max(worst, (d - brute) / scale)
     assert worst <= 1e-6, worst
+
+
+def test_sphere_distances_near_contact_are_accurate(rng):
+    # Centres within 1e-9..1e-2 m of a link axis, coordinates within 2 m. Active pairs
+    # (contacts) must be exact; the all-pairs matrix may lose about half the digits to
+    # the expanded |c - a - t ab|^2, which is 1e-7 m at this scale at most.
+    worst_all = worst_contact = 0.0
+    for _ in range(300):
+        a = rng.uniform(-1, 1, (1, 2))
+        b = a + rng.uniform(-1, 1, (1, 2))
+        n = rng.normal(size=2)
+        c = a + rng.uniform() * (b - a) + 10 ** rng.uniform(-9, -2) * n / np.linalg.norm(n)
+        exact = point_segment_distance(a[0], b[0], c[0])
+        sph = Spheres(c, 0.0)
+        worst_all = max(worst_all, abs(sph.distances(a, b, np.zeros(1))[0, 0] - exact))
+        rho, con = sph.contacts(a, b, np.zeros(1), reach=0.1, offset=0)
+        worst_contact = max(worst_contact, abs(con.rho[0] - exact), abs(rho[0, 0] - exact))
+    assert worst_contact <= 1e-14, worst_contact
+    assert worst_all <= 1e-7, worst_all

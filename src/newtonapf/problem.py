@@ -10,6 +10,7 @@ from newtonapf.assembly import Model, assemble
 from newtonapf.errors import CollisionAtStartError, InputError
 from newtonapf.fields.attraction import PositionAttraction
 from newtonapf.fields.field import Field
+from newtonapf.fields.joint_limits import JointLimitRepulsion
 from newtonapf.geometry.proximity import Proximity, World
 from newtonapf.kinematics.base import Robot, RobotState
 
@@ -185,7 +186,7 @@ class Problem:
                 "robot.q0",
                 f"start is in collision: {self.robot.link_name(li)} is "
                 f"{c.pairs[li, oi] + self.rho0:.4g} m "
-                f"from obstacle {oi + 1}, inside rho0 = {self.rho0:.4g} m",
+                f"from obstacles[{oi}], inside rho0 = {self.rho0:.4g} m",
                 float(c.pairs.min()),
             )
         if c.self_pairs.size and c.self_pairs.min() <= 0:
@@ -198,4 +199,14 @@ class Problem:
                 f"self_collision.rho0 = {self.self_rho0:.4g} m",
                 float(c.self_pairs.min()),
             )
+        for f in self.fields:
+            if isinstance(f, JointLimitRepulsion) and c.joints.size:
+                j = int(np.argmin(c.joints))
+                if c.joints[j] <= f.barrier.rho0:
+                    raise CollisionAtStartError(
+                        "robot.q0",
+                        f"joint {j + 1} is {c.joints[j]:.4g} rad from its limit, within "
+                        f"{f.barrier.name}.rho0 = {f.barrier.rho0:.4g} rad",
+                        float(c.joints[j] - f.barrier.rho0),
+                    )
         return ev

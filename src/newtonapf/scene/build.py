@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from newtonapf.defaults import default_k_rep
-from newtonapf.errors import CollisionAtStartError, InputError
+from newtonapf.errors import InputError
 from newtonapf.fields.attraction import PositionAttraction
 from newtonapf.fields.barrier import Barrier
 from newtonapf.fields.field import Field
@@ -118,8 +118,10 @@ def build_planar(t: Mapping[str, Any], key: str, directory: Path) -> BuiltRobot:
         if v is not None:
             v = schema.scalar_or_vector(v, f"{key}.{name}", n, "rad", allow_inf=sign)
         limits[name] = v
-    lower = None if limits["lower"] is None else np.broadcast_to(limits["lower"], (n,))
-    upper = None if limits["upper"] is None else np.broadcast_to(limits["upper"], (n,))
+    lower, upper = (
+        None if v is None else np.array(np.broadcast_to(v, (n,)), dtype=float)
+        for v in (limits["lower"], limits["upper"])
+    )
     if lower is not None and upper is not None:
         bad = np.nonzero(lower >= upper)[0]
         if bad.size:
@@ -257,26 +259,6 @@ def build_settings(solver: Mapping[str, Any], tolerance: float) -> SolverSetting
     return SolverSettings(**rest, damping=damping, tolerance=tolerance)
 
 
-def check_joint_start(problem: Problem, q0: np.ndarray, field: Mapping[str, Any]) -> None:
-    """Refuse a start within ``field.joint_limits.rho0`` of a limit (infinite potential).
-
-    :meth:`Problem.check_start` only refuses a start outside the limits.
-    """
-    jl = field["joint_limits"]
-    robot = problem.robot
-    if not (jl["enabled"] and robot.has_limits):
-        return
-    margins = problem.joint_margins(q0)
-    j = int(np.argmin(margins))
-    if margins[j] <= jl["rho0"]:
-        raise CollisionAtStartError(
-            "robot.q0",
-            f"joint {j + 1} is {margins[j]:.4g} rad from its limit, within "
-            f"field.joint_limits.rho0 = {jl['rho0']:.4g} rad",
-            float(margins[j] - jl["rho0"]),
-        )
-
-
 @dataclass(frozen=True, eq=False)
 class Scene:
     """A loaded scene, ready to solve: ``solve(scene.problem, scene.q0, scene.settings)``.
@@ -359,7 +341,6 @@ def scene_from_dict(
     problem = build_problem(built.robot, groups, goal, field)
     settings = build_settings(solver, goal["tolerance"])
     problem.check_start(built.q0)
-    check_joint_start(problem, built.q0, field)
     config = {
         "name": name, "robot": built.config, "goal": goal, "obstacles": obstacle_cfgs,
         "field": field, "solver": solver,

@@ -116,18 +116,33 @@ class NewtonStep:
     mu_max: float | None
 
 
-def _eigh(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    w, v, info = lapack.dsyevd(s, compute_v=1, lower=1)
+def _eigvalsh(s: np.ndarray) -> np.ndarray:
+    """Ascending eigenvalues of a symmetric matrix (no vectors: cheaper)."""
+    w, _, info = lapack.dsyevd(s, compute_v=0, lower=1)
     if info != 0:  # pragma: no cover - LAPACK failure on a finite symmetric matrix
-        w, v = np.linalg.eigh(s)
-    return w, v
+        w = np.linalg.eigvalsh(s)
+    return w
 
 
-def newton_step(model: Model, damping: Damping) -> NewtonStep:
+def _spd_solve(a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    """``a^-1 b`` by Cholesky (a is overwritten), or None if a is not positive definite."""
+    c, info = lapack.dpotrf(a, lower=0, clean=0, overwrite_a=1)
+    if info != 0:
+        return None
+    x, _ = lapack.dpotrs(c, b, lower=0)
+    return x
+
+
+def newton_step(model: Model, damping: Damping, extra: float = 0.0) -> NewtonStep:
     """The damped Newton step for ``model``, with lambda from :class:`Damping`.
 
-    Uses the K x K reduced eigenproblem when H is factored and K < nq, the dense one
-    otherwise (always with the curvature term).
+    ``extra`` [same units as lambda] is added to the rule's lambda; the safeguarded
+    policy uses it for its Levenberg-Marquardt adaptation.
+
+    Uses the K x K reduced problem when H is factored and K < nq / 2, the dense one
+    otherwise (always with the curvature term). The spectrum is computed only when the
+    rule needs it; the solve itself is a Cholesky factorisation of a matrix that the
+    rule has made positive definite.
     """
     g = model.g
     nq = g.shape[0]
@@ -135,24 +150,30 @@ def newton_step(model: Model, damping: Damping) -> NewtonStep:
     k = b.shape[0]
     if not np.any(g):
         return NewtonStep(np.zeros(nq), 0.0, 0.0, 0.0)
+    diag = np.diag_indices(nq)
     if damping.lambda_max == 0.0:
-        lam = damping.floor * model.scale
+        lam = damping.floor * model.scale + extra
         h = model.hessian
-        h[np.diag_indices(nq)] += lam
-        c, info = lapack.dpotrf(h, lower=0, clean=0, overwrite_a=1)
-        if info == 0:
-            x, _ = lapack.dpotrs(c, g, lower=0)
+        h[diag] += lam
+        x = _spd_solve(h, g)
+        if x is not None:
             return NewtonStep(-x, lam, None, None)
     if model.curvature is None and k < nq // 2:
         q, r = np.linalg.qr(b.T)  # (nq, K), (K, K)
         s = r @ (model.drows @ q)
         s = 0.5 * (s + s.T)
-        w, v = _eigh(s)
-        lam = damping(w, model.scale)
-        coef = (v.T @ (q.T @ g)) / (w + lam)
-        dq = -(q @ (v @ coef))
+        w = _eigvalsh(s)
+        lam = damping(w, model.scale) + extra
+        s[np.diag_indices(k)] += lam
+        x = _spd_solve(s, q.T @ g)
+        dq = -(q @ x)
     else:
-        w, v = _eigh(model.hessian)
-        lam = damping(w, model.scale)
-        dq = -(v @ ((v.T @ g) / (w + lam)))
+        h = model.hessian
+        w = _eigvalsh(h)
+        lam = damping(w, model.scale) + extra
+        h[diag] += lam
+        x = _spd_solve(h, g)
+        dq = -x
+    if x is None:  # pragma: no cover - the rule makes the matrix positive definite
+        raise FloatingPointError("damped Hessian is not positive definite")
     return NewtonStep(dq, lam, float(w[0]), float(w[-1]))

@@ -5,7 +5,12 @@
   only shortened (and the cut counted) when the continuous check finds that it would
   cross a forbidden zone.
 - ``safeguarded``: the unnormalised step, capped at ``max_step`` per joint, then halved
-  until the potential decreases and the continuous check passes.
+  until the potential decreases and the continuous check passes. Newton's damping
+  adapts as in Levenberg-Marquardt: a step that had to be halved multiplies an extra
+  damping ``boost * scale`` by 4 for the next iteration (from 1e-4), a full step
+  divides it by 4 (to 0 below 1e-8). Where Newton's model is good, the step stays pure
+  Newton; near singular configurations, where the undamped step points along the
+  singular direction and gets cut again and again, it turns towards the gradient.
 """
 
 from __future__ import annotations
@@ -58,13 +63,21 @@ class Direction:
         self.damping = damping
         self.beta = beta
         self.velocity: np.ndarray | None = None
+        self.boost = 0.0
 
     def descent(self, model: Model) -> tuple[np.ndarray, float]:
         """(direction, lambda): the raw descent direction (``q + d`` lowers u)."""
         if self.method == "newton":
-            step = newton_step(model, self.damping)
+            step = newton_step(model, self.damping, self.boost * model.scale)
             return step.dq, step.damping
         return -model.g, 0.0
+
+    def adapt(self, halvings: int) -> None:
+        """Levenberg-Marquardt update of the extra damping after a safeguarded step."""
+        if halvings > 0:
+            self.boost = max(4.0 * self.boost, 1e-4)
+        else:
+            self.boost = self.boost / 4.0 if self.boost > 1e-8 else 0.0
 
     def reset(self) -> None:
         """Forget the momentum."""
@@ -129,8 +142,10 @@ def safeguarded_step(
         if ok and end.value < ev.value:
             if direction.method == "momentum":
                 direction.velocity = d
+            direction.adapt(cut)
             return StepOutcome(True, end, d, lam, cut, safety_cuts)
         safety_cuts += not ok
         d = 0.5 * d
+    direction.adapt(max_cuts)
     direction.reset()
     return StepOutcome(False, ev, np.zeros_like(d), lam, max_cuts, safety_cuts)

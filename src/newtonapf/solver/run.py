@@ -41,8 +41,9 @@ class SolverSettings:
             settled at the minimum.
         min_step: Step norm [rad] below which a safeguarded step has vanished
             (stagnation when not at the goal).
-        stall_window: Stagnation when the lowest potential seen has not dropped by a
-            relative ``stall_tol`` for this many iterations.
+        stall_window: Stagnation when, over this many iterations, the lowest potential
+            seen has dropped by less than ``stall_tol`` relative: the run is at a local
+            minimum (or an unreachable goal) or creeping towards one.
         stall_tol: See ``stall_window``.
     """
 
@@ -59,7 +60,7 @@ class SolverSettings:
     settle_step: float = 1e-8
     min_step: float = 1e-12
     stall_window: int = 200
-    stall_tol: float = 1e-9
+    stall_tol: float = 1e-6
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -69,15 +70,17 @@ class SolverSettings:
         for key in ("alpha", "max_step", "tolerance", "orientation_tolerance", "settle_step",
                     "min_step", "stall_tol"):
             v = getattr(self, key)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+            if isinstance(v, bool) or not (
+                isinstance(v, (int, float)) and np.isfinite(v) and v > 0
+            ):
                 name = {"tolerance": "goal.tolerance",
                         "orientation_tolerance": "goal.orientation_tolerance"}.get(key)
                 raise InputError(name or f"solver.{key}", f"must be a finite number > 0, got {v}")
-        if not (0.0 <= self.beta < 1.0):
+        if isinstance(self.beta, bool) or not (0.0 <= self.beta < 1.0):
             raise InputError("solver.beta", f"must be in [0, 1), got {self.beta}")
         for key in ("max_iterations", "stall_window"):
             v = getattr(self, key)
-            if not (isinstance(v, int) and v >= 1):
+            if isinstance(v, bool) or not (isinstance(v, int) and v >= 1):
                 raise InputError(f"solver.{key}", f"must be an integer >= 1, got {v}")
 
 
@@ -202,7 +205,9 @@ def solve(
     error, reached = at_goal(ev)
     goal_iteration = 0 if reached else -1
     reason = "goal" if goal_iteration == 0 and s.stop_at_goal else "max_iterations"
-    best, best_at, safety_cuts, it = ev.value, 0, 0, 0
+    # Stagnation: the lowest potential, sampled every stall_window iterations.
+    best = mark = ev.value
+    mark_at, safety_cuts, it = 0, 0, 0
     start = time.perf_counter()
     while reason == "max_iterations" and it < s.max_iterations:
         model = problem.model(ev, hessian=s.method == "newton")
@@ -231,10 +236,12 @@ def solve(
             reason = "settled"
         elif s.step == "safeguarded" and norm < s.min_step:
             reason = "stagnation"
-        elif ev.value < best - s.stall_tol * max(abs(best), 1.0):
-            best, best_at = ev.value, it
-        elif it - best_at >= s.stall_window:
-            reason = "stagnation"
+        else:
+            best = min(best, ev.value)
+            if it - mark_at >= s.stall_window:
+                if best > mark - s.stall_tol * max(abs(mark), 1e-12):
+                    reason = "stagnation"
+                mark, mark_at = best, it
     elapsed = time.perf_counter() - start
     return PlanResult(
         converged=goal_iteration >= 0 and reached,

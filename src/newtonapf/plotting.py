@@ -1,0 +1,766 @@
+"""Figures of one planning run: the arm among its obstacles, its clearances, its joints.
+
+:func:`plot_run` writes three PNGs, for ``newtonapf plan SCENE --plot DIR``:
+
+- ``configurations.png``: the start, the end and a few iterates between them with the
+  obstacles and the goal. Planar scenes are drawn on one axes by
+  :func:`newtonapf.reproduce.figures.draw_scene`; spatial ones from three viewpoints
+  (isometric, front, top) with orthographic projection and equal aspect.
+- ``clearance.png``: every link's clearance ``rho - rho0`` [m] to its nearest obstacle
+  and the self-collision minimum, over the iterations.
+- ``joints.png``: every joint angle [rad] over the iterations against its limits.
+
+Figures are :class:`matplotlib.figure.Figure` objects rendered by Agg; nothing here
+touches pyplot's global state or selects a backend.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Protocol
+
+import matplotlib as mpl
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.cm import ScalarMappable
+from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+from mpl_toolkits.mplot3d import Axes3D
+from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
+from scipy.spatial import ConvexHull, QhullError
+
+from newtonapf.errors import InputError
+from newtonapf.fields.joint_limits import JointLimitRepulsion
+from newtonapf.fields.repulsion import ObstacleRepulsion
+from newtonapf.geometry.obstacles import ObstacleSet, Spheres
+from newtonapf.kinematics.base import Robot, RobotState
+from newtonapf.kinematics.planar import PlanarChain
+from newtonapf.problem import Problem
+
+# The house style (fonts, grid) of the paper's figures, kept in one place.
+from newtonapf.reproduce.figures import _RC as HOUSE_STYLE
+from newtonapf.reproduce.figures import SceneGeometry, draw_scene, scene_legend, scene_limits
+from newtonapf.solver.run import PlanResult, SolverSettings
+
+try:  # 3-D obstacle kinds exist only with the ``spatial`` extra.
+    from newtonapf.geometry import coal_obstacles
+except ImportError:  # pragma: no cover - exercised only without the extra
+    coal_obstacles = None
+
+DPI = 110
+"""Resolution of every PNG [dots per inch]."""
+
+MAX_PANELS = 12
+"""Joints up to which ``joints.png`` has one panel per joint; above, one shared axes."""
+
+MAX_LEGEND_LINKS = 20
+"""Links up to which ``clearance.png`` names every link; above, only the nearest few."""
+
+_OBSTACLE_COLOR = "firebrick"
+_GOAL_COLOR = "tab:green"
+_END_COLOR = "tab:blue"
+_VIEWS = (("Isometric", 25.0, -55.0), ("Front (x-z)", 0.0, -90.0), ("Top (x-y)", 90.0, -90.0))
+"""Spatial viewpoints: (title, elevation [deg], azimuth [deg])."""
+
+
+class RunScene(Protocol):
+    """What :func:`plot_run` reads of a scene; a :class:`~newtonapf.scene.build.Scene` is one.
+
+    A scene may also have ``settings`` (:class:`~newtonapf.solver.run.SolverSettings`);
+    its goal tolerance is then drawn, else the default tolerance.
+    """
+
+    @property
+    def name(self) -> str:
+        """Display name."""
+
+    @property
+    def problem(self) -> Problem:
+        """The planning problem that was solved."""
+
+
+def plot_run(scene: RunScene, result: PlanResult, out_dir: str | Path) -> list[Path]:
+    """Write ``configurations.png``, ``clearance.png`` and ``joints.png`` for one run.
+
+    Args:
+        scene: The scene that was solved: its ``name`` and ``problem`` are read.
+        result: The run, from :func:`newtonapf.solver.solve` on ``scene.problem``.
+        out_dir: Output directory, created if missing.
+
+    Returns:
+        The three paths, in the order above.
+
+    Raises:
+        InputError: If the robot is neither a planar chain nor a 3-D robot.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    problem, name = scene.problem, scene.name
+    makers: list[tuple[str, Callable[[], Figure]]] = [
+        ("configurations.png",
+         lambda: configurations_figure(problem, result, name, _goal_tolerance(scene))),
+        ("clearance.png", lambda: clearance_figure(problem, result, name)),
+        ("joints.png", lambda: joints_figure(problem.robot, result, name, _joint_band(problem))),
+    ]
+    paths = []
+    with mpl.rc_context({**HOUSE_STYLE, "figure.dpi": DPI, "savefig.dpi": DPI}):
+        for filename, make in makers:
+            paths.append(_save(make(), out / filename))
+    return paths
+
+
+# ---------------------------------------------------------------- shared helpers
+
+
+def _goal_tolerance(scene: RunScene) -> float:
+    """The scene's goal tolerance [m], or the solver's default without settings."""
+    settings = getattr(scene, "settings", None)
+    return float(settings.tolerance if settings is not None else SolverSettings().tolerance)
+
+
+def _influence_band(problem: Problem) -> float | None:
+    """Width ``rho1 - rho0`` [m] of the obstacle repulsion band; None without one."""
+    b = next((f.barrier for f in problem.fields if isinstance(f, ObstacleRepulsion)), None)
+    return None if b is None else b.rho1 - b.rho0
+
+
+def _influence_distance(problem: Problem) -> float | None:
+    """``rho1`` [m] of the obstacle repulsion; None without one."""
+    band = _influence_band(problem)
+    return None if band is None else problem.rho0 + band
+
+
+def _joint_band(problem: Problem) -> float | None:
+    """``rho1`` [rad] of the joint-limit repulsion: where it starts pushing; None without."""
+    return next(
+        (f.barrier.rho1 for f in problem.fields if isinstance(f, JointLimitRepulsion)), None
+    )
+
+
+def _figure(width: float, height: float) -> Figure:
+    """A figure of ``width`` x ``height`` inches with constrained layout."""
+    return Figure(figsize=(width, height), dpi=DPI, layout="constrained")
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    """Render ``fig`` to the PNG ``path`` with Agg and return the path."""
+    fig.savefig(path, dpi=DPI, facecolor="white")
+    return path
+
+
+def _title(name: str, result: PlanResult, what: str) -> str:
+    """``"<name>: <what>"`` over a line with the run's outcome."""
+    outcome = "goal reached" if result.converged else f"goal not reached ({result.reason})"
+    return (f"{name}: {what}\n{result.iterations} iterations, {outcome}, "
+            f"final error {result.final_error:.3g} m")
+
+
+def _colors(n: int) -> np.ndarray:
+    """(n, 4) distinct RGBA colours: tab10 up to 10 lines, a turbo ramp above."""
+    if n <= 10:
+        return mpl.colormaps["tab10"](np.arange(n))
+    return mpl.colormaps["turbo"](np.linspace(0.05, 0.95, n))
+
+
+def snapshot_indices(result: PlanResult, n: int = 6) -> np.ndarray:
+    """Iterates drawn in ``configurations.png``: start, end and evenly spaced ones between.
+
+    Args:
+        result: The run.
+        n: How many iterates, start and end included (fewer for a shorter run).
+
+    Returns:
+        (K,) sorted unique iterate indices into ``result.q``, K <= n.
+    """
+    return np.unique(np.linspace(0, len(result.q) - 1, n).round().astype(int))
+
+
+@dataclass(frozen=True)
+class _Look:
+    """How one drawn configuration looks, in the planar and the spatial figure alike.
+
+    Attributes:
+        color: Matplotlib colour.
+        alpha: Opacity.
+        width: Line width [pt] (the spatial figure scales it by the link radius).
+        style: Line style.
+        label: Legend label, or ``"_"``-prefixed for none.
+    """
+
+    color: Any
+    alpha: float
+    width: float
+    style: str
+    label: str
+
+    def line_kwargs(self) -> dict[str, Any]:
+        """Line2D keyword arguments."""
+        return {"color": self.color, "alpha": self.alpha, "lw": self.width,
+                "ls": self.style, "label": self.label}
+
+
+def _snapshot_looks(idx: np.ndarray) -> list[_Look]:
+    """Start grey and dashed, end solid blue, those between light blue fading in."""
+    start = _Look("0.35", 1.0, 1.2, "--", "Start (iteration 0)")
+    if len(idx) == 1:
+        return [start]
+    between = [_Look(_END_COLOR, float(a), 1.0, "-", "_between")
+               for a in np.linspace(0.25, 0.55, len(idx) - 2)]
+    if between:
+        shown = ", ".join(str(i) for i in idx[1:-1])
+        between[0] = replace(between[0], label=f"Iterations {shown}")
+    end = _Look(_END_COLOR, 1.0, 1.8, "-", f"End (iteration {idx[-1]})")
+    return [start, *between, end]
+
+
+# ---------------------------------------------------------------- configurations.png
+
+
+def configurations_figure(
+    problem: Problem, result: PlanResult, name: str, tolerance: float = 0.01
+) -> Figure:
+    """Start, end and a few iterates between them, with the obstacles and the goal.
+
+    Args:
+        problem: The problem that was solved.
+        result: The run.
+        name: Scene name for the title.
+        tolerance: Goal tolerance [m], drawn as the planar goal circle.
+
+    Returns:
+        The figure: one axes for a :class:`PlanarChain`, three 3-D views otherwise.
+
+    Raises:
+        InputError: If the robot is neither a planar chain nor a 3-D robot.
+    """
+    if isinstance(problem.robot, PlanarChain):
+        return _planar_configurations(problem, result, name, tolerance)
+    if problem.robot.dim == 3:
+        return _spatial_configurations(problem, result, name)
+    raise InputError("plot", f"cannot draw a {problem.robot.dim}-D {type(problem.robot).__name__}")
+
+
+def _planar_configurations(
+    problem: Problem, result: PlanResult, name: str, tolerance: float
+) -> Figure:
+    """The planar figure, drawn by :func:`~newtonapf.reproduce.figures.draw_scene`."""
+    geom = SceneGeometry.from_problem(problem, tolerance)
+    idx = snapshot_indices(result)
+    qs = result.q[idx]
+    styles = [look.line_kwargs() for look in _snapshot_looks(idx)]
+    fig = _figure(8.0, 5.6)
+    ax = fig.add_subplot()
+    lines = draw_scene(
+        ax, geom.robot, qs, geom.obstacles, geom.goal, rho0=geom.rho0, rho1=geom.rho1,
+        tolerance=geom.tolerance, obstacle_radii=geom.radii, styles=styles,
+        limits=scene_limits(geom, qs, points=result.p_ee),
+    )
+    (trace,) = ax.plot(*result.p_ee.T, ":", color="0.3", lw=0.9, label="End-effector path")
+    scene_legend(ax, geom.rho0, geom.rho1, geom.tolerance, [*lines, trace])
+    ax.set_title(_title(name, result, "configurations"))
+    return fig
+
+
+@dataclass
+class _Solids:
+    """Obstacle geometry in world coordinates, ready to draw on every 3-D view.
+
+    Attributes:
+        surfaces: Parametric surfaces (X, Y, Z), each (k, n) [m]: spheres, capsules.
+        faces: Polygons, each (k, 3) [m]: box faces, hull triangles, half-space patches.
+        points: Point obstacles (radius 0), each (3,) [m].
+        extent: Points the axes must hold, each (k, 3) [m].
+        kinds: Legend entries of what was drawn, in order of appearance.
+        notes: Legend notes on what was not drawn.
+    """
+
+    surfaces: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
+    faces: list[np.ndarray] = field(default_factory=list)
+    points: list[np.ndarray] = field(default_factory=list)
+    extent: list[np.ndarray] = field(default_factory=list)
+    kinds: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    def kind(self, label: str) -> None:
+        """Name a kind of obstacle in the legend once."""
+        if label not in self.kinds:
+            self.kinds.append(label)
+
+
+def _perpendicular_basis(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors (3,) that with the unit vector ``u`` (3,) form an orthonormal frame."""
+    helper = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(u, helper)
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(u, e1)
+
+
+def capsule_surface(
+    a: np.ndarray, b: np.ndarray, radius: float, n: int = 16
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Surface grid of the capsule of axis ``a``-``b`` (a sphere when they coincide).
+
+    One grid covers both hemispherical caps and the cylinder between them: the polar
+    angle runs from the pole behind ``a`` to the pole beyond ``b``.
+
+    Args:
+        a: (3,) axis start [m].
+        b: (3,) axis end [m].
+        radius: Radius [m].
+        n: Points around the axis; ``n // 2`` on each cap's meridian.
+
+    Returns:
+        X, Y, Z: each (n // 2 * 2, n) [m], for ``Axes3D.plot_surface``.
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    ab = b - a
+    length = float(np.linalg.norm(ab))
+    u = ab / length if length > 0 else np.array([0.0, 0.0, 1.0])
+    e1, e2 = _perpendicular_basis(u)
+    k = max(n // 2, 2)
+    phi = np.concatenate((np.linspace(0.0, np.pi / 2, k), np.linspace(np.pi / 2, np.pi, k)))
+    center = np.where((np.arange(2 * k) < k)[:, None], a, b)  # (2k, 3)
+    theta = np.linspace(0.0, 2.0 * np.pi, n)
+    ring = np.cos(theta)[:, None] * e1 + np.sin(theta)[:, None] * e2  # (n, 3)
+    pts = center[:, None, :] + radius * (
+        np.sin(phi)[:, None, None] * ring[None] - np.cos(phi)[:, None, None] * u
+    )
+    return pts[..., 0], pts[..., 1], pts[..., 2]
+
+
+def _add_spheres(group: Spheres, solids: _Solids) -> None:
+    """Spheres as surfaces, points (radius 0) as markers."""
+    for c, r in zip(group.centers, group.radii, strict=True):
+        if r > 0:
+            solids.surfaces.append(capsule_surface(c, c, float(r)))
+        else:
+            solids.points.append(c)
+        solids.extent.append(np.stack((c - r, c + r)))
+    solids.kind("Sphere" if np.any(group.radii > 0) else "Point obstacle")
+
+
+_BOX_CORNERS = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+_BOX_FACES = ((0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4), (1, 3, 7, 5))
+"""Corner indices of the six faces of :data:`_BOX_CORNERS`, each in cyclic order."""
+
+
+def _add_boxes(group: Any, solids: _Solids) -> None:
+    """Boxes as their six faces."""
+    for c, h, r in zip(group.centers, group.half_extents, group.rotations, strict=True):
+        corners = (_BOX_CORNERS * h) @ r.T + c
+        solids.faces.extend(corners[list(f)] for f in _BOX_FACES)
+        solids.extent.append(corners)
+    solids.kind("Box")
+
+
+def _add_capsules(group: Any, solids: _Solids) -> None:
+    """Capsule obstacles as surfaces."""
+    for a, b, r in zip(group.starts, group.ends, group.radii, strict=True):
+        solids.surfaces.append(capsule_surface(a, b, float(r)))
+        solids.extent.append(np.stack((a - r, a + r, b - r, b + r)))
+    solids.kind("Capsule")
+
+
+def _add_meshes(group: Any, solids: _Solids) -> None:
+    """Meshes as the triangles of their convex hulls, which is what the distances use."""
+    loader = coal_obstacles.coal.MeshLoader()
+    for k, path in enumerate(group.files):
+        try:
+            v = np.asarray(loader.load(path, group.scale).vertices(), dtype=float)
+            simplices = ConvexHull(v).simplices
+        except (ValueError, RuntimeError, QhullError):
+            solids.notes.append(f"Mesh {Path(path).name} not drawn")
+            continue
+        w = v @ group.rotations[k].T + group.positions[k]
+        solids.faces.extend(w[s] for s in simplices)
+        solids.extent.append(w)
+        solids.kind("Mesh (convex hull)")
+
+
+def _solid_builders() -> dict[type, Callable[[Any, _Solids], None]]:
+    """Drawer of each bounded obstacle kind (half-spaces are clipped to the view later)."""
+    builders: dict[type, Callable[[Any, _Solids], None]] = {Spheres: _add_spheres}
+    if coal_obstacles is not None:
+        builders[coal_obstacles.Boxes] = _add_boxes
+        builders[coal_obstacles.Capsules] = _add_capsules
+        builders[coal_obstacles.Meshes] = _add_meshes
+    return builders
+
+
+def _half_spaces(groups: Sequence[ObstacleSet]) -> list[tuple[np.ndarray, float]]:
+    """(normal (3,), offset [m]) of every half-space obstacle."""
+    if coal_obstacles is None:
+        return []
+    return [
+        (n, float(d))
+        for g in groups if isinstance(g, coal_obstacles.HalfSpaces)
+        for n, d in zip(g.normals, g.offsets, strict=True)
+    ]
+
+
+def _plane_in_box(
+    normal: np.ndarray, offset: float, lo: np.ndarray, hi: np.ndarray
+) -> np.ndarray | None:
+    """The polygon (k, 3) where the plane ``normal . x = offset`` cuts the box [lo, hi].
+
+    Returns None when the plane misses the box. The vertices are in cyclic order.
+    """
+    corners = lo + (hi - lo) * (_BOX_CORNERS + 1.0) / 2.0
+    s = corners @ normal - offset
+    pts = []
+    for i in range(8):
+        for j in range(i + 1, 8):
+            # Box edges join corners that differ in exactly one coordinate.
+            if np.count_nonzero(_BOX_CORNERS[i] != _BOX_CORNERS[j]) != 1:
+                continue
+            if s[i] * s[j] <= 0 and s[i] != s[j]:
+                t = s[i] / (s[i] - s[j])
+                pts.append(corners[i] + t * (corners[j] - corners[i]))
+    if len(pts) < 3:
+        return None
+    p = np.unique(np.round(np.array(pts), 12), axis=0)
+    if len(p) < 3:
+        return None
+    e1, e2 = _perpendicular_basis(normal)
+    d = p - p.mean(axis=0)
+    return p[np.argsort(np.arctan2(d @ e2, d @ e1))]
+
+
+def _bounds(parts: Sequence[np.ndarray], pad: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+    """(lo (3,), hi (3,)) of all points in ``parts`` (each (k, 3)), padded [m].
+
+    The padding is ``pad`` times the largest side, at least 2 cm.
+    """
+    allp = np.concatenate([np.reshape(p, (-1, 3)) for p in parts])
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    margin = max(pad * float(np.max(hi - lo)), 0.02)
+    return lo - margin, hi + margin
+
+
+def _link_extent(robot: Robot, states: Sequence[RobotState]) -> np.ndarray:
+    """(2 K L, 3) corners of each link capsule's axis, widened by its radius [m]."""
+    r = robot.radii[:, None]
+    return np.concatenate(
+        [np.concatenate((s.seg_a - r, s.seg_a + r, s.seg_b - r, s.seg_b + r)) for s in states]
+    )
+
+
+def _link_widths(radii: np.ndarray, width: float) -> np.ndarray:
+    """(L,) line widths [pt] of link axes: ``width`` times 0.6 to 3, by radius."""
+    top = float(radii.max()) if radii.size and radii.max() > 0 else 1.0
+    return width * (0.6 + 2.4 * radii / top)
+
+
+def _goal_orientations(problem: Problem) -> list[np.ndarray]:
+    """(3, 3) goal orientations ``R_world_goal`` of the problem's goal fields, if any."""
+    return [f.R_world_goal for f in problem.goal_fields if hasattr(f, "R_world_goal")]
+
+
+def _draw_triad(ax: Axes3D, origin: np.ndarray, rotation: np.ndarray, length: float,
+                **kwargs: Any) -> None:
+    """Axes x, y, z of a frame as red, green and blue segments of ``length`` [m]."""
+    for k, color in enumerate(("tab:red", "tab:green", "tab:blue")):
+        tip = origin + length * rotation[:, k]
+        ax.plot(*np.stack((origin, tip)).T, color=color, **kwargs)
+
+
+def _draw_solids(ax: Axes3D, solids: _Solids) -> None:
+    """Obstacle surfaces, faces and point markers on one 3-D axes."""
+    for x, y, z in solids.surfaces:
+        ax.plot_surface(x, y, z, color=_OBSTACLE_COLOR, alpha=0.35, linewidth=0,
+                        shade=True, antialiased=False)
+    if solids.faces:
+        ax.add_collection3d(Poly3DCollection(
+            solids.faces, facecolor=_OBSTACLE_COLOR, alpha=0.22, edgecolor="darkred",
+            linewidths=0.4,
+        ))
+    if solids.points:
+        p = np.array(solids.points)
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], "o", color=_OBSTACLE_COLOR, ms=3)
+
+
+def _draw_robot(ax: Axes3D, robot: Robot, states: Sequence[RobotState],
+                looks: Sequence[_Look]) -> None:
+    """Link axes of every configuration; the last one also as light tubes to scale."""
+    for state, look in zip(states, looks, strict=True):
+        segs = np.stack((state.seg_a, state.seg_b), axis=1)
+        ax.add_collection3d(Line3DCollection(
+            segs, colors=look.color, alpha=look.alpha, linestyles=look.style,
+            linewidths=_link_widths(robot.radii, look.width), capstyle="round",
+        ))
+    for a, b, r in zip(states[-1].seg_a, states[-1].seg_b, robot.radii, strict=True):
+        ax.plot_surface(*capsule_surface(a, b, float(r), n=12), color=_END_COLOR, alpha=0.12,
+                        linewidth=0, shade=False, antialiased=False)
+
+
+def _spatial_legend(fig: Figure, looks: Sequence[_Look], solids: _Solids,
+                    oriented: bool) -> None:
+    """One legend for the three views, below them."""
+    handles: list[Any] = [
+        Line2D([], [], color=k.color, alpha=max(k.alpha, 0.5), lw=k.width * 1.5, ls=k.style,
+               label=k.label)
+        for k in looks if not k.label.startswith("_")
+    ]
+    handles.append(Patch(facecolor=_END_COLOR, alpha=0.25, label="End, link capsules to scale"))
+    handles.append(Line2D([], [], ls=":", color="0.3", label="End-effector path"))
+    handles.append(Line2D([], [], ls="", marker="*", ms=9, color=_GOAL_COLOR, label="Goal"))
+    if oriented:
+        handles.append(Line2D([], [], color="0.3", lw=2.0,
+                              label="Goal frame (x, y, z = red, green, blue)"))
+    handles += [Patch(facecolor=_OBSTACLE_COLOR, alpha=0.4, label=k) for k in solids.kinds]
+    handles += [Patch(facecolor="none", edgecolor="none", label=n) for n in solids.notes]
+    fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 4),
+               frameon=False)
+
+
+def _spatial_configurations(problem: Problem, result: PlanResult, name: str) -> Figure:
+    """The 3-D figure: the same drawing from each of :data:`_VIEWS`."""
+    robot = problem.robot
+    idx = snapshot_indices(result)
+    states = [robot.state(q) for q in result.q[idx]]
+    looks = _snapshot_looks(idx)
+    solids = _Solids()
+    builders = _solid_builders()
+    for group in problem.world.obstacles:
+        build = builders.get(type(group))
+        if build is not None:
+            build(group, solids)
+        elif not (coal_obstacles is not None and isinstance(group, coal_obstacles.HalfSpaces)):
+            solids.notes.append(f"{group.count} {type(group).__name__} not drawn")
+    goal = np.asarray(problem.attraction.goal, dtype=float)
+    extent = [_link_extent(robot, states), result.p_ee, goal[None], *solids.extent]
+    lo, hi = _bounds(extent)
+    planes = _half_spaces(problem.world.obstacles)
+    if planes:
+        # Hold the plane point nearest the view's centre so that every plane crosses it.
+        center = 0.5 * (lo + hi)
+        extent += [(center - (n @ center - d) * n)[None] for n, d in planes]
+        lo, hi = _bounds(extent)
+        for n, d in planes:
+            patch = _plane_in_box(n, d, lo, hi)
+            if patch is not None:
+                solids.faces.append(patch)
+        solids.kind("Half-space boundary")
+    orientations = _goal_orientations(problem)
+    triad = 0.12 * float(np.max(hi - lo))
+
+    fig = _figure(4.2 * len(_VIEWS), 5.2)
+    for k, (title, elev, azim) in enumerate(_VIEWS):
+        ax = fig.add_subplot(1, len(_VIEWS), k + 1, projection="3d")
+        _draw_solids(ax, solids)
+        _draw_robot(ax, robot, states, looks)
+        ax.plot(*result.p_ee.T, ":", color="0.3", lw=0.9)
+        ax.plot(*goal[:, None], "*", color=_GOAL_COLOR, ms=10, zorder=10)
+        for rotation in orientations:
+            _draw_triad(ax, goal, rotation, triad, lw=2.0)
+        ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), zlim=(lo[2], hi[2]),
+               xlabel="x [m]", ylabel="y [m]", zlabel="z [m]", title=title)
+        ax.set_box_aspect(tuple(hi - lo))
+        ax.set_proj_type("ortho")
+        ax.view_init(elev=elev, azim=azim)
+        ax.tick_params(labelsize=7, pad=0)
+    _spatial_legend(fig, looks, solids, bool(orientations))
+    fig.suptitle(_title(name, result, "configurations"))
+    return fig
+
+
+# ---------------------------------------------------------------- clearance.png
+
+
+def _clearance_top(curves: np.ndarray, band: float | None) -> float:
+    """Top of the clearance axes [m]: the near-zero part readable, the rest clipped.
+
+    Args:
+        curves: (T + 1, C) clearances of every drawn curve [m], inf where undefined.
+        band: Obstacle influence band ``rho1 - rho0`` [m], or None.
+
+    Returns:
+        At least twice the band and 1.5 times the highest value of the lowest curve
+        envelope, at most just above the largest value.
+    """
+    finite = curves[np.isfinite(curves)]
+    nearest = np.min(np.where(np.isfinite(curves), curves, np.inf), axis=1)
+    nearest = nearest[np.isfinite(nearest)]
+    top = max(2.0 * (band or 0.0), 1.5 * float(nearest.max()), 0.01)
+    return min(top, 1.05 * float(finite.max())) if finite.max() > 0 else top
+
+
+def _labelled_links(clearance: np.ndarray, n_nearest: int = 5) -> set[int]:
+    """Links named in the legend: all up to :data:`MAX_LEGEND_LINKS`, else the nearest."""
+    n = clearance.shape[1]
+    if n <= MAX_LEGEND_LINKS:
+        return set(range(n))
+    return set(np.argsort(np.min(clearance, axis=0))[:n_nearest].tolist())
+
+
+def clearance_figure(problem: Problem, result: PlanResult, name: str) -> Figure:
+    """Each link's clearance ``rho - rho0`` [m] over the iterations, and the self minimum.
+
+    One line per link (its minimum over the obstacles, ``result.clearance_links``), the
+    self-collision minimum ``rho - rho0_self`` dashed black, 0 (the forbidden distance)
+    solid and ``rho1 - rho0`` (the influence distance) dotted. The y axis is linear and
+    clipped above (see :func:`_clearance_top`) so that the part near 0 is readable.
+
+    Args:
+        problem: The problem that was solved.
+        result: The run.
+        name: Scene name for the title.
+
+    Returns:
+        The figure.
+    """
+    c = result.clearance_links
+    it = np.arange(c.shape[0])
+    fig = _figure(8.0, 4.6)
+    ax = fig.add_subplot()
+    named = _labelled_links(c)
+    for i, color in enumerate(_colors(c.shape[1])):
+        if np.isfinite(c[:, i]).any():
+            label = problem.robot.link_name(i) if i in named else f"_{i}"
+            ax.plot(it, c[:, i], color=color, lw=1.0, label=label)
+    curves = [c]
+    if np.isfinite(result.clearance_self).any():
+        ax.plot(it, result.clearance_self, "--", color="k", lw=1.3,
+                label="Self-collision minimum (to ρ0 self)")
+        curves.append(result.clearance_self[:, None])
+    band = _influence_band(problem)
+    ax.axhline(0.0, color="k", lw=0.9, label="ρ = ρ0 (forbidden)")
+    if band is not None:
+        ax.axhline(band, color="0.4", lw=0.8, ls=":", label=f"ρ = ρ1 (influence, {band:g} m)")
+    ax.set_xlim(0, max(it[-1], 1))
+    ax.set_xlabel("Iteration")
+    ax.set_ylabel("Clearance ρ - ρ0 [m]")
+    stacked = np.concatenate(curves, axis=1)
+    if np.isfinite(stacked).any():
+        top = _clearance_top(stacked, band)
+        low = min(0.0, float(np.min(stacked[np.isfinite(stacked)])))
+        ax.set_ylim(low - 0.05 * top, top)
+        if np.nanmax(np.where(np.isfinite(stacked), stacked, np.nan)) > top:
+            ax.text(0.99, 0.98, f"clipped at {top:.3g} m", transform=ax.transAxes,
+                    ha="right", va="top", fontsize=7, color="0.4")
+    else:
+        ax.text(0.5, 0.5, "No obstacle or self-collision pairs", transform=ax.transAxes,
+                ha="center", va="center")
+    note = "" if len(named) == c.shape[1] else f" ({len(named)} nearest of {c.shape[1]} named)"
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+              title=f"Links{note}", ncols=1 if len(named) <= 12 else 2)
+    ax.set_title(_title(name, result, "clearance of every link"))
+    return fig
+
+
+# ---------------------------------------------------------------- joints.png
+
+
+def _shade_limits(ax: Axes, lower: float, upper: float, band: float | None) -> None:
+    """Dashed lines at finite limits [rad] and the joint-limit repulsion band shaded."""
+    for limit, sign in ((lower, 1.0), (upper, -1.0)):
+        if not np.isfinite(limit):
+            continue
+        ax.axhline(limit, color="k", lw=0.8, ls="--")
+        if band is not None:
+            ax.axhspan(limit, limit + sign * band, color=_OBSTACLE_COLOR, alpha=0.12, lw=0)
+
+
+def _limit_ylim(ax: Axes, values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+    """Y limits that hold the angles and every finite limit [rad], with a margin."""
+    parts = [values[np.isfinite(values)], lower[np.isfinite(lower)], upper[np.isfinite(upper)]]
+    allv = np.concatenate(parts)
+    span = max(float(np.ptp(allv)), 1e-3)
+    ax.set_ylim(allv.min() - 0.06 * span, allv.max() + 0.06 * span)
+
+
+def _joint_panels(fig: Figure, robot: Robot, result: PlanResult, band: float | None) -> None:
+    """One small axes per joint, its angle against its limits."""
+    n = robot.nq
+    ncols = min(n, 4)
+    nrows = -(-n // ncols)
+    axes = np.atleast_1d(fig.subplots(nrows, ncols, sharex=True, squeeze=False)).ravel()
+    it = np.arange(len(result.q))
+    for j, ax in enumerate(axes):
+        if j >= n:
+            ax.set_visible(False)
+            continue
+        _shade_limits(ax, robot.lower[j], robot.upper[j], band)
+        ax.plot(it, result.q[:, j], color=_END_COLOR, lw=1.2)
+        _limit_ylim(ax, result.q[:, j], robot.lower[j : j + 1], robot.upper[j : j + 1])
+        ax.set_xlim(0, max(it[-1], 1))
+        ax.set_title(f"q{j + 1}")
+        if j % ncols == 0:
+            ax.set_ylabel("[rad]")
+        if j >= n - ncols:
+            ax.set_xlabel("Iteration")
+            ax.xaxis.set_tick_params(labelbottom=True)
+    handles: list[Any] = [Line2D([], [], color=_END_COLOR, lw=1.2, label="Joint angle"),
+                          Line2D([], [], color="k", lw=0.8, ls="--", label="Limit")]
+    if band is not None:
+        handles.append(Patch(facecolor=_OBSTACLE_COLOR, alpha=0.12,
+                             label=f"Limit repulsion band ({band:g} rad)"))
+    fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False)
+
+
+def _joint_overlay(fig: Figure, robot: Robot, result: PlanResult, band: float | None) -> None:
+    """Every joint on one axes, coloured by index; each distinct finite limit dashed."""
+    n = robot.nq
+    ax = fig.add_subplot()
+    it = np.arange(len(result.q))
+    colors = _colors(n)
+    for lower, upper in np.unique(np.stack((robot.lower, robot.upper), axis=1), axis=0):
+        _shade_limits(ax, lower, upper, band)
+    for j in range(n):
+        ax.plot(it, result.q[:, j], color=colors[j], lw=1.0)
+    _limit_ylim(ax, result.q.ravel(), robot.lower, robot.upper)
+    ax.set_xlim(0, max(it[-1], 1))
+    ax.set_xlabel("Iteration")
+    ax.set_ylabel("Joint angle [rad]")
+    sm = ScalarMappable(norm=Normalize(1, n), cmap=mpl.colormaps["turbo"])
+    fig.colorbar(sm, ax=ax, label="Joint", pad=0.01)
+    if np.isfinite(robot.lower).any() or np.isfinite(robot.upper).any():
+        ax.legend(handles=[Line2D([], [], color="k", lw=0.8, ls="--", label="Limit")],
+                  loc="upper right")
+
+
+def joints_figure(
+    robot: Robot, result: PlanResult, name: str, band: float | None = None
+) -> Figure:
+    """Every joint angle [rad] over the iterations against its limits.
+
+    Up to :data:`MAX_PANELS` joints get one panel each, with dashed lines at finite
+    limits and the repulsion band inside them shaded; more share one axes.
+
+    Args:
+        robot: The robot.
+        result: The run.
+        name: Scene name for the title.
+        band: Width of the joint-limit repulsion band inside each limit [rad]; None
+            shades nothing.
+
+    Returns:
+        The figure.
+    """
+    if robot.nq <= MAX_PANELS:
+        ncols = min(robot.nq, 4)
+        fig = _figure(2.6 * ncols + 0.6, 2.0 * -(-robot.nq // ncols) + 1.2)
+        _joint_panels(fig, robot, result, band)
+    else:
+        fig = _figure(8.0, 4.6)
+        _joint_overlay(fig, robot, result, band)
+    fig.suptitle(_title(name, result, "joint angles"))
+    return fig
+
+
+__all__ = [
+    "DPI",
+    "MAX_LEGEND_LINKS",
+    "MAX_PANELS",
+    "RunScene",
+    "capsule_surface",
+    "clearance_figure",
+    "configurations_figure",
+    "joints_figure",
+    "plot_run",
+    "snapshot_indices",
+]
