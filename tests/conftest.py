@@ -22,6 +22,7 @@ from newtonapf.fields import (
 )
 from newtonapf.geometry.obstacles import Spheres
 from newtonapf.geometry.proximity import World
+from newtonapf.geometry.segments import closest_between_segments
 from newtonapf.kinematics import PlanarChain
 from newtonapf.problem import Problem
 
@@ -181,6 +182,23 @@ def chain_self_distances(chain: PlanarChain, qs: np.ndarray, pairs: np.ndarray, 
     d = point_segment_distance(j[:, i2, None], j[:, i2 + 1, None], pts).min(axis=2)
     disc = chain.link_lengths[i1] / (2 * (k - 1))
     return d - chain.radii[i1] - chain.radii[i2], disc
+
+
+def chain_self_distances_exact(chain: PlanarChain, qs: np.ndarray, pairs: np.ndarray):
+    """(T, P) self-pair surface distances along configurations, exactly.
+
+    Uses the library's segment/segment closest points, which test_segments checks
+    against brute force; sampling instead would need a discretisation margin that turns
+    small true clearances into false alarms.
+    """
+    j = fk_path(chain.link_lengths, chain.base, qs)
+    i1, i2 = pairs[:, 0], pairs[:, 1]
+    _, _, p1, p2 = closest_between_segments(
+        j[:, i1].reshape(-1, 2), j[:, i1 + 1].reshape(-1, 2),
+        j[:, i2].reshape(-1, 2), j[:, i2 + 1].reshape(-1, 2),
+    )
+    d = np.linalg.norm(p1 - p2, axis=1).reshape(qs.shape[0], -1)
+    return d - chain.radii[i1] - chain.radii[i2]
 
 
 # --------------------------------------------------------------------------------------

@@ -108,11 +108,6 @@ def test_lambda_follows_documented_rule(nq, blocks, kind, damping, rng):
         assert step.damping >= damping.shift * abs(w[0])
 
 
-@pytest.mark.xfail(
-    reason="BUG: the dense path (nq/2 <= K < nq) reports mu_min/mu_max of H over all of "
-    "R^nq (null-space zeros included), not on the span of the task rows as documented",
-    strict=True,
-)
 def test_reported_spectrum_is_on_span_of_task_rows(rng):
     damping = Damping(lambda_max=0.1)  # > 0: no Cholesky shortcut, a spectrum is reported
     for nq, blocks in ((15, (2, 2, 2, 1)), (15, (2, 2, 1)), (30, (2,) * 8)):
@@ -122,13 +117,6 @@ def test_reported_spectrum_is_on_span_of_task_rows(rng):
         np.testing.assert_allclose((step.mu_min, step.mu_max), (w[0], w[-1]), rtol=1e-9)
 
 
-@pytest.mark.xfail(
-    reason="BUG: with nq/2 <= K < nq the dense eigenproblem's null-space eigenvalues are "
-    "rounding noise ~1e-16 |H|; once |H| >> scale (any active repulsion) they exceed the "
-    "1e-12 * scale cut, count as sigma_min, and the full DLS term lambda_max * scale is "
-    "added although H is well conditioned on the span of the task rows",
-    strict=True,
-)
 def test_no_dls_damping_when_repulsion_dominates_a_well_conditioned_h(rng):
     damping = Damping(lambda_max=0.2)
     for _ in range(5):
@@ -276,12 +264,6 @@ def test_dls_damping_is_full_close_to_the_stretched_pose():
         assert np.linalg.norm(step.dq) < 1.0
 
 
-@pytest.mark.xfail(
-    reason="BUG: Damping.__call__ drops eigenvalues with |mu| <= 1e-12 * scale as 'exact "
-    "zeros'; a genuinely near-singular task (chain within ~3e-7 rad of stretched) then "
-    "gets no DLS damping and an undamped step of up to ~100 rad",
-    strict=True,
-)
 def test_dls_damping_keeps_growing_as_the_pose_approaches_singular():
     # The rule: damping grows as sigma_min falls. Bends from 1e-6 down to 1e-8 rad bring
     # the chain closer to the stretched (singular) pose, so lambda must not drop.

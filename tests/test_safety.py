@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from conftest import build_problem, chain_clearances, chain_self_distances
+from conftest import build_problem, chain_clearances, chain_self_distances_exact
 from newtonapf.fields import PositionAttraction
 from newtonapf.geometry.proximity import World
 from newtonapf.kinematics import PlanarChain
@@ -52,9 +52,8 @@ def path_clearance(sc, q, dq, self_check):
     c = chain_clearances(sc.chain, qs, sc.spheres.centers, sc.spheres.radii) - p.rho0
     worst = float(c.min())
     if self_check and sc.world.pairs.size:
-        qs = qs[:: max(1, n_t // 400)]
-        d, disc = chain_self_distances(sc.chain, qs, sc.world.pairs, k=48)
-        worst = min(worst, float((d - p.self_rho0 - disc).min()))
+        d = chain_self_distances_exact(sc.chain, qs[:: max(1, n_t // 1000)], sc.world.pairs)
+        worst = min(worst, float((d - p.self_rho0).min()))
     return worst
 
 
@@ -84,6 +83,7 @@ def check_random_steps(seed, n_steps=6):
 
 @settings(max_examples=20, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1))
+@example(seed=20499)  # a start 0.2 mm from a self pair's forbidden zone
 def test_approved_steps_never_cross_rho0(seed):
     check_random_steps(seed, n_steps=4)
 
@@ -205,8 +205,8 @@ def test_runs_never_record_collisions_or_nan(method, step, seed):
     )
     c = chain_clearances(sc.chain, qs, sc.spheres.centers, sc.spheres.radii) - sc.problem.rho0
     assert c.min() > 0, c.min()
-    d, disc = chain_self_distances(sc.chain, res.q, sc.world.pairs, k=32)
-    assert (d - disc).min() > sc.problem.self_rho0
+    d = chain_self_distances_exact(sc.chain, qs, sc.world.pairs)
+    assert d.min() > sc.problem.self_rho0
     lo, hi = sc.chain.lower, sc.chain.upper
     assert np.all(res.q >= lo) and np.all(res.q <= hi)
     # The recorded clearances are the true ones at the iterates.
@@ -215,13 +215,6 @@ def test_runs_never_record_collisions_or_nan(method, step, seed):
                                atol=1e-9)
 
 
-@pytest.mark.xfail(
-    reason="BUG: without a SelfCollisionRepulsion field Problem asks World for self "
-    "closest points within self_reach = 0, so far pairs keep the bounding-sphere lower "
-    "bound, and Clearance compares that bound with self_rho0: a collision-free start is "
-    "refused (CollisionAtStartError) and safe steps are rejected",
-    strict=True,
-)
 def test_hard_self_collision_check_without_repulsion_field_has_no_false_alarm():
     chain = PlanarChain(0.1, n_links=3)
     q = np.array([0.0, 1.4, 1.4])  # links 1 and 3 are 0.1 m apart

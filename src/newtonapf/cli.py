@@ -85,7 +85,11 @@ def _print_summary(name: str, summary: dict[str, Any]) -> None:
     state = "converged" if summary["converged"] else "did not converge"
     print(f"{name}: {state} ({summary['reason']}) after {summary['iterations']} iterations")
     print(f"  final error     {fmt(summary['final_error'], 'm')}")
+    if summary.get("final_orientation_error") is not None:
+        print(f"  orientation     {fmt(summary['final_orientation_error'], 'rad')}")
     print(f"  min clearance   {fmt(summary['min_clearance'], 'm')}")
+    if summary.get("joint_limit_margin") is not None:
+        print(f"  joint margin    {fmt(summary['joint_limit_margin'], 'rad')}")
     print(f"  time/iteration  {fmt(summary['seconds_per_iteration'], 'ms', 1e3)}")
 
 

@@ -29,6 +29,7 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
+from matplotlib.ticker import MaxNLocator
 from mpl_toolkits.mplot3d import Axes3D
 from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 from scipy.spatial import ConvexHull, QhullError
@@ -63,8 +64,12 @@ MAX_LEGEND_LINKS = 20
 _OBSTACLE_COLOR = "firebrick"
 _GOAL_COLOR = "tab:green"
 _END_COLOR = "tab:blue"
-_VIEWS = (("Isometric", 25.0, -55.0), ("Front (x-z)", 0.0, -90.0), ("Top (x-y)", 90.0, -90.0))
-"""Spatial viewpoints: (title, elevation [deg], azimuth [deg])."""
+_VIEWS = (
+    ("Isometric", 25.0, -55.0, None),
+    ("Front (x-z)", 0.0, -90.0, "y"),
+    ("Top (x-y)", 90.0, -90.0, "z"),
+)
+"""Spatial viewpoints: (title, elevation [deg], azimuth [deg], axis seen end-on or None)."""
 
 
 class RunScene(Protocol):
@@ -126,12 +131,6 @@ def _influence_band(problem: Problem) -> float | None:
     """Width ``rho1 - rho0`` [m] of the obstacle repulsion band; None without one."""
     b = next((f.barrier for f in problem.fields if isinstance(f, ObstacleRepulsion)), None)
     return None if b is None else b.rho1 - b.rho0
-
-
-def _influence_distance(problem: Problem) -> float | None:
-    """``rho1`` [m] of the obstacle repulsion; None without one."""
-    band = _influence_band(problem)
-    return None if band is None else problem.rho0 + band
 
 
 def _joint_band(problem: Problem) -> float | None:
@@ -209,7 +208,7 @@ def _snapshot_looks(idx: np.ndarray) -> list[_Look]:
     if len(idx) == 1:
         return [start]
     between = [_Look(_END_COLOR, float(a), 1.0, "-", "_between")
-               for a in np.linspace(0.25, 0.55, len(idx) - 2)]
+               for a in np.linspace(0.3, 0.6, len(idx) - 2)]
     if between:
         shown = ", ".join(str(i) for i in idx[1:-1])
         between[0] = replace(between[0], label=f"Iterations {shown}")
@@ -271,7 +270,8 @@ class _Solids:
 
     Attributes:
         surfaces: Parametric surfaces (X, Y, Z), each (k, n) [m]: spheres, capsules.
-        faces: Polygons, each (k, 3) [m]: box faces, hull triangles, half-space patches.
+        faces: Polygons, each (k, 3) [m]: box faces, hull triangles.
+        planes: Half-space boundaries clipped to the view, each (k, 3) [m].
         points: Point obstacles (radius 0), each (3,) [m].
         extent: Points the axes must hold, each (k, 3) [m].
         kinds: Legend entries of what was drawn, in order of appearance.
@@ -280,6 +280,7 @@ class _Solids:
 
     surfaces: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
     faces: list[np.ndarray] = field(default_factory=list)
+    planes: list[np.ndarray] = field(default_factory=list)
     points: list[np.ndarray] = field(default_factory=list)
     extent: list[np.ndarray] = field(default_factory=list)
     kinds: list[str] = field(default_factory=list)
@@ -314,7 +315,8 @@ def capsule_surface(
         n: Points around the axis; ``n // 2`` on each cap's meridian.
 
     Returns:
-        X, Y, Z: each (n // 2 * 2, n) [m], for ``Axes3D.plot_surface``.
+        X, Y, Z: each (2 k, n) with ``k = max(n // 2, 2)`` [m], for
+        ``Axes3D.plot_surface``.
     """
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     ab = b - a
@@ -469,7 +471,13 @@ def _draw_triad(ax: Axes3D, origin: np.ndarray, rotation: np.ndarray, length: fl
 
 
 def _draw_solids(ax: Axes3D, solids: _Solids) -> None:
-    """Obstacle surfaces, faces and point markers on one 3-D axes."""
+    """Half-space patches, obstacle surfaces, faces and point markers on one 3-D axes."""
+    if solids.planes:
+        # Fainter than the solids: seen face-on (a floor from the top) it covers the view.
+        ax.add_collection3d(Poly3DCollection(
+            solids.planes, facecolor=_OBSTACLE_COLOR, alpha=0.08, edgecolor="darkred",
+            linewidths=0.6,
+        ))
     for x, y, z in solids.surfaces:
         ax.plot_surface(x, y, z, color=_OBSTACLE_COLOR, alpha=0.35, linewidth=0,
                         shade=True, antialiased=False)
@@ -485,16 +493,16 @@ def _draw_solids(ax: Axes3D, solids: _Solids) -> None:
 
 def _draw_robot(ax: Axes3D, robot: Robot, states: Sequence[RobotState],
                 looks: Sequence[_Look]) -> None:
-    """Link axes of every configuration; the last one also as light tubes to scale."""
+    """The last configuration as light tubes to scale, then every one's link axes."""
+    for a, b, r in zip(states[-1].seg_a, states[-1].seg_b, robot.radii, strict=True):
+        ax.plot_surface(*capsule_surface(a, b, float(r), n=12), color=_END_COLOR, alpha=0.12,
+                        linewidth=0, shade=False, antialiased=False)
     for state, look in zip(states, looks, strict=True):
         segs = np.stack((state.seg_a, state.seg_b), axis=1)
         ax.add_collection3d(Line3DCollection(
             segs, colors=look.color, alpha=look.alpha, linestyles=look.style,
             linewidths=_link_widths(robot.radii, look.width), capstyle="round",
         ))
-    for a, b, r in zip(states[-1].seg_a, states[-1].seg_b, robot.radii, strict=True):
-        ax.plot_surface(*capsule_surface(a, b, float(r), n=12), color=_END_COLOR, alpha=0.12,
-                        linewidth=0, shade=False, antialiased=False)
 
 
 def _spatial_legend(fig: Figure, looks: Sequence[_Look], solids: _Solids,
@@ -543,14 +551,16 @@ def _spatial_configurations(problem: Problem, result: PlanResult, name: str) -> 
         for n, d in planes:
             patch = _plane_in_box(n, d, lo, hi)
             if patch is not None:
-                solids.faces.append(patch)
+                solids.planes.append(patch)
         solids.kind("Half-space boundary")
     orientations = _goal_orientations(problem)
     triad = 0.12 * float(np.max(hi - lo))
 
     fig = _figure(4.2 * len(_VIEWS), 5.2)
-    for k, (title, elev, azim) in enumerate(_VIEWS):
+    for k, (title, elev, azim, end_on) in enumerate(_VIEWS):
         ax = fig.add_subplot(1, len(_VIEWS), k + 1, projection="3d")
+        # Draw in the order added: the arm's axes stay visible inside the tubes.
+        ax.computed_zorder = False
         _draw_solids(ax, solids)
         _draw_robot(ax, robot, states, looks)
         ax.plot(*result.p_ee.T, ":", color="0.3", lw=0.9)
@@ -559,10 +569,15 @@ def _spatial_configurations(problem: Problem, result: PlanResult, name: str) -> 
             _draw_triad(ax, goal, rotation, triad, lw=2.0)
         ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), zlim=(lo[2], hi[2]),
                xlabel="x [m]", ylabel="y [m]", zlabel="z [m]", title=title)
-        ax.set_box_aspect(tuple(hi - lo))
+        ax.set_box_aspect(tuple(hi - lo), zoom=0.88)  # room for the tick labels
         ax.set_proj_type("ortho")
         ax.view_init(elev=elev, azim=azim)
         ax.tick_params(labelsize=7, pad=0)
+        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+            axis.set_major_locator(MaxNLocator(nbins=4))
+        if end_on is not None:  # its ticks would pile up on one point
+            getattr(ax, f"set_{end_on}ticks")([])
+            getattr(ax, f"set_{end_on}label")("")
     _spatial_legend(fig, looks, solids, bool(orientations))
     fig.suptitle(_title(name, result, "configurations"))
     return fig
@@ -630,16 +645,17 @@ def clearance_figure(problem: Problem, result: PlanResult, name: str) -> Figure:
     band = _influence_band(problem)
     ax.axhline(0.0, color="k", lw=0.9, label="ρ = ρ0 (forbidden)")
     if band is not None:
-        ax.axhline(band, color="0.4", lw=0.8, ls=":", label=f"ρ = ρ1 (influence, {band:g} m)")
+        ax.axhline(band, color="0.4", lw=0.8, ls=":",
+                   label=f"ρ = ρ1 = {problem.rho0 + band:g} m (influence)")
     ax.set_xlim(0, max(it[-1], 1))
     ax.set_xlabel("Iteration")
     ax.set_ylabel("Clearance ρ - ρ0 [m]")
     stacked = np.concatenate(curves, axis=1)
-    if np.isfinite(stacked).any():
+    finite = stacked[np.isfinite(stacked)]
+    if finite.size:
         top = _clearance_top(stacked, band)
-        low = min(0.0, float(np.min(stacked[np.isfinite(stacked)])))
-        ax.set_ylim(low - 0.05 * top, top)
-        if np.nanmax(np.where(np.isfinite(stacked), stacked, np.nan)) > top:
+        ax.set_ylim(min(0.0, float(finite.min())) - 0.05 * top, top)
+        if finite.max() > top:
             ax.text(0.99, 0.98, f"clipped at {top:.3g} m", transform=ax.transAxes,
                     ha="right", va="top", fontsize=7, color="0.4")
     else:
@@ -662,7 +678,7 @@ def _shade_limits(ax: Axes, lower: float, upper: float, band: float | None) -> N
             continue
         ax.axhline(limit, color="k", lw=0.8, ls="--")
         if band is not None:
-            ax.axhspan(limit, limit + sign * band, color=_OBSTACLE_COLOR, alpha=0.12, lw=0)
+            ax.axhspan(limit, limit + sign * band, color=_OBSTACLE_COLOR, alpha=0.2, lw=0)
 
 
 def _limit_ylim(ax: Axes, values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
@@ -697,7 +713,7 @@ def _joint_panels(fig: Figure, robot: Robot, result: PlanResult, band: float | N
     handles: list[Any] = [Line2D([], [], color=_END_COLOR, lw=1.2, label="Joint angle"),
                           Line2D([], [], color="k", lw=0.8, ls="--", label="Limit")]
     if band is not None:
-        handles.append(Patch(facecolor=_OBSTACLE_COLOR, alpha=0.12,
+        handles.append(Patch(facecolor=_OBSTACLE_COLOR, alpha=0.2,
                              label=f"Limit repulsion band ({band:g} rad)"))
     fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False)
 

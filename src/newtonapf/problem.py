@@ -106,8 +106,13 @@ class Problem:
         self.rho0 = float(rho0)
         self.self_rho0 = float(self_rho0)
         self.full_hessian = full_hessian
-        self._reach = max((f.reach for f in self.fields), default=0.0)
-        self._self_reach = max((f.self_reach for f in self.fields), default=0.0)
+        # Pairs near a forbidden zone need exact distances even with no field asking
+        # for them: a broad-phase lower bound must never raise a false alarm.
+        margin = 1e-9
+        self._reach = max(max((f.reach for f in self.fields), default=0.0),
+                          self.rho0 * (1 + margin) + margin)
+        self._self_reach = max(max((f.self_reach for f in self.fields), default=0.0),
+                               self.self_rho0 * (1 + margin) + margin)
         self._has_limits = robot.has_limits
 
     @property

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from newtonapf.fields.orientation import OrientationAttraction
 from newtonapf.fields.repulsion import ObstacleRepulsion
 from newtonapf.problem import Problem
 from newtonapf.solver.run import PlanResult, SolverSettings, default_damping
@@ -53,26 +54,41 @@ def summarize(result: PlanResult, problem: Problem, settings: SolverSettings) ->
         - ``converged``, ``reason``, ``iterations``, ``goal_iteration`` (-1: never),
           ``settle_iterations`` (None unless the run settled).
         - ``final_error`` [m]: ``|x_ef - x_goal|`` at the end.
-        - ``min_clearance`` [m]: over the run, of every link/obstacle and self pair.
+        - ``final_orientation_error`` [rad]: angle between the goal frame and its goal
+          orientation at the end; None without an orientation goal.
+        - ``min_clearance`` [m]: over the run, of every link/obstacle pair and every
+          self-collision pair (each against its own rho0).
         - ``min_clearance_last_link`` [m]: over the run, of the last link to any obstacle
           (the paper's Table 2).
-        - ``joint_limit_margin`` [rad]: over the run, None without limits.
+        - ``joint_limit_margin`` [rad]: over the run, the smallest distance of any joint
+          to its nearer hard limit; None without limits.
         - ``safety_cuts``: step halvings forced by the continuous collision check.
         - ``joint1_sign_flips``: reversals of joint 1's motion, an oscillation count.
         - ``seconds_per_iteration`` [s].
         - ``parameters``: method, step, alpha [rad], max_step [rad], tolerance [m],
-          k_att [J/m^2], k_rep [J m], rho0 [m], rho1 [m], repulsion, hessian, damping.
+          k_att [J/m^2], k_rep [J m], rho0 [m], rho1 [m], repulsion, hessian, damping,
+          and with an orientation goal k_ori [J/rad^2] and orientation_tolerance [rad]
+          (None without).
     """
     min_clearance = min(_min(result.clearance_links), _min(result.clearance_self))
     obstacle_field = next((f for f in problem.fields if isinstance(f, ObstacleRepulsion)), None)
     barrier = obstacle_field.barrier if obstacle_field is not None else None
     damping = settings.damping or default_damping(settings.step)
     settle = result.settle_iterations
+    orientation = next(
+        (f for f in problem.goal_fields if isinstance(f, OrientationAttraction)), None
+    )
+    final_angle = (
+        _finite(result.orientation_error[-1])
+        if orientation is not None and result.orientation_error.size
+        else None
+    )
     return {
         "converged": bool(result.converged),
         "reason": result.reason,
         "iterations": int(result.iterations),
         "final_error": _finite(result.final_error),
+        "final_orientation_error": final_angle,
         "min_clearance": _finite(min_clearance),
         "min_clearance_last_link": _finite(_min(result.clearance_last_link)),
         "joint_limit_margin": _finite(_min(result.joint_margin)),
@@ -94,6 +110,10 @@ def summarize(result: PlanResult, problem: Problem, settings: SolverSettings) ->
             "repulsion": barrier.profile if barrier is not None else None,
             "hessian": "full" if problem.full_hessian else "paper",
             "damping": dataclasses.asdict(damping),
+            "k_ori": orientation.k_ori if orientation is not None else None,
+            "orientation_tolerance": (
+                settings.orientation_tolerance if orientation is not None else None
+            ),
         },
     }
 

@@ -45,7 +45,8 @@ def closest_between_segments(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Closest points between pairs of segments, pair by pair.
 
-    Exact for parallel, degenerate and intersecting segments (the distance is then 0).
+    Exact for parallel and nearly parallel, degenerate and intersecting segments (the
+    distance is then 0).
 
     Args:
         a1: (P, d) starts of the first segments [m].
@@ -83,6 +84,39 @@ def closest_between_segments(
         s,
     )
     t = t_clamped
+    # Nearly parallel pairs take the branch above, which can miss the best point by
+    # about length x angle. Their minimum is attained at an endpoint of one segment, so
+    # compare with the four endpoint-to-segment distances and keep the closest: every
+    # candidate is a real point pair, so the result is exact in both regimes.
+    near_parallel = ~general & (aa > _TINY) & (ee > _TINY)
+    if near_parallel.any():
+        i = np.nonzero(near_parallel)[0]
+        s, t = s.copy(), t.copy()
+        best = _sq(a1[i] + s[i, None] * d1[i] - a2[i] - t[i, None] * d2[i])
+        for s_end, t_end in _endpoint_candidates(a1[i], d1[i], a2[i], d2[i]):
+            dist = _sq(a1[i] + s_end[:, None] * d1[i] - a2[i] - t_end[:, None] * d2[i])
+            better = dist < best
+            best = np.where(better, dist, best)
+            s[i] = np.where(better, s_end, s[i])
+            t[i] = np.where(better, t_end, t[i])
     p1 = a1 + s[:, None] * d1
     p2 = a2 + t[:, None] * d2
     return s, t, p1, p2
+
+
+def _sq(v: np.ndarray) -> np.ndarray:
+    return np.einsum("pd,pd->p", v, v)
+
+
+def _project(p: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Parameter in [0, 1] of the point of segment ``a + u d`` closest to ``p``."""
+    return np.clip(np.einsum("pd,pd->p", p - a, d) / np.maximum(_sq(d), _TINY), 0.0, 1.0)
+
+
+def _endpoint_candidates(a1, d1, a2, d2):
+    """(s, t) of each endpoint of one segment paired with its closest point on the other."""
+    zero, one = np.zeros(a1.shape[0]), np.ones(a1.shape[0])
+    yield zero, _project(a1, a2, d2)
+    yield one, _project(a1 + d1, a2, d2)
+    yield _project(a2, a1, d1), zero
+    yield _project(a2 + d2, a1, d1), one

@@ -34,7 +34,7 @@ ALPHA_GRID = tuple(float(a) for a in np.round(0.0025 * 2.0 ** (np.arange(13) / 2
 """Candidate fixed step lengths [rad]: 0.0025 to 0.16, a factor sqrt(2) apart."""
 
 ALPHA = {
-    "test1": 0.04,
+    "test1": 0.028284,
     "test2": {"newton": 0.028284, "gd": 0.014142, "momentum": 0.007071},
 }
 """Fixed step lengths [rad] chosen by :mod:`.alpha` (see docs/reproduction.md)."""

@@ -2,15 +2,19 @@
 
 Robot and obstacle types are registries: a type is a name and a builder that checks its
 own keys (with the helpers of :mod:`newtonapf.scene.schema`) and makes the engine object.
-Only ``planar`` robots and ``circle`` obstacles are built in; other modules add more with
-:func:`register_robot_type` and :func:`register_obstacle_type`.
+Only ``planar`` robots and ``circle`` obstacles are built in here; other modules add more
+with :func:`register_robot_type` and :func:`register_obstacle_type`, as
+:mod:`newtonapf.scene.spatial` does for URDF robots, chains and 3-D obstacles.
+
+A robot builder may also bring its own goal builder (:attr:`BuiltRobot.goal`), for goal
+keys beyond a position and a tolerance (a goal frame, an orientation).
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,6 +40,30 @@ from newtonapf.solver.run import SolverSettings, default_damping
 
 
 @dataclass(frozen=True, eq=False)
+class BuiltGoal:
+    """What a goal builder returns.
+
+    Attributes:
+        robot: The robot to plan with: the built one, or a copy with the goal frame the
+            ``[goal]`` table names.
+        config: The ``[goal]`` table, validated, with defaults filled; it has at least
+            ``position`` [m] and ``tolerance`` [m].
+        goal_fields: Goal terms besides the position attraction (an orientation).
+        orientation_tolerance: Goal tolerance on the orientation [rad]; None without an
+            orientation goal.
+    """
+
+    robot: Robot
+    config: dict[str, Any]
+    goal_fields: tuple[Field, ...] = ()
+    orientation_tolerance: float | None = None
+
+
+GoalBuilder = Callable[[Any, Mapping[str, Any]], BuiltGoal]
+"""``(goal table, field table) -> BuiltGoal``; the field table is validated, gains filled."""
+
+
+@dataclass(frozen=True, eq=False)
 class BuiltRobot:
     """What a robot builder returns.
 
@@ -44,12 +72,15 @@ class BuiltRobot:
         q0: (nq,) start configuration [rad].
         config: The ``[robot]`` table, validated, with defaults filled.
         default_obstacle: Obstacle type of an ``[[obstacles]]`` entry without ``type``.
+        goal: Builds the ``[goal]`` table; None for the plain one (``position`` of
+            ``robot.dim`` numbers and ``tolerance``, see :func:`schema.check_goal`).
     """
 
     robot: Robot
     q0: np.ndarray
     config: dict[str, Any]
     default_obstacle: str
+    goal: GoalBuilder | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,19 +88,22 @@ class BuiltObstacles:
     """What an obstacle builder returns for a run of obstacles of its type.
 
     Attributes:
-        obstacles: One group holding all of them, in order.
+        obstacles: One group holding all of them, in order; or several groups, in order,
+            whose counts add up to the run's length (for kinds that need one group per
+            obstacle).
         configs: Each obstacle's table, validated, with defaults filled.
     """
 
-    obstacles: ObstacleSet
+    obstacles: ObstacleSet | Sequence[ObstacleSet]
     configs: list[dict[str, Any]]
 
 
 RobotBuilder = Callable[[Mapping[str, Any], str, Path], BuiltRobot]
 """``(table, key, directory) -> BuiltRobot``; directory resolves relative file names."""
 
-ObstacleBuilder = Callable[[list[tuple[str, Mapping[str, Any]]], Robot], BuiltObstacles]
-"""``([(key, table), ...], robot) -> BuiltObstacles``, keys like ``"obstacles[3]"``."""
+ObstacleBuilder = Callable[[list[tuple[str, Mapping[str, Any]]], Robot, Path], BuiltObstacles]
+"""``([(key, table), ...], robot, directory) -> BuiltObstacles``, keys like
+``"obstacles[3]"``; directory resolves relative file names."""
 
 ROBOT_TYPES: dict[str, RobotBuilder] = {}
 OBSTACLE_TYPES: dict[str, ObstacleBuilder] = {}
@@ -150,7 +184,9 @@ def build_planar(t: Mapping[str, Any], key: str, directory: Path) -> BuiltRobot:
     return BuiltRobot(robot, q0, config, default_obstacle="circle")
 
 
-def build_circles(entries: list[tuple[str, Mapping[str, Any]]], robot: Robot) -> BuiltObstacles:
+def build_circles(
+    entries: list[tuple[str, Mapping[str, Any]]], robot: Robot, directory: Path
+) -> BuiltObstacles:
     """One :class:`Spheres` group from ``type = "circle"`` obstacles (radius 0 is a point)."""
     centers, radii, configs = [], [], []
     for key, t in entries:
@@ -181,7 +217,9 @@ def _robot(t: Any, directory: Path) -> BuiltRobot:
     return ROBOT_TYPES[kind](t, "robot", directory)
 
 
-def _obstacles(value: Any, built: BuiltRobot) -> tuple[list[ObstacleSet], list[dict[str, Any]]]:
+def _obstacles(
+    value: Any, built: BuiltRobot, directory: Path
+) -> tuple[list[ObstacleSet], list[dict[str, Any]]]:
     """Obstacle groups, one per run of consecutive obstacles of one type (keeps the order)."""
     if not isinstance(value, list):
         raise InputError(
@@ -199,8 +237,11 @@ def _obstacles(value: Any, built: BuiltRobot) -> tuple[list[ObstacleSet], list[d
             runs.append((kind, [(key, t)]))
     groups, configs = [], []
     for kind, entries in runs:
-        out = OBSTACLE_TYPES[kind](entries, built.robot)
-        groups.append(out.obstacles)
+        out = OBSTACLE_TYPES[kind](entries, built.robot, directory)
+        if isinstance(out.obstacles, ObstacleSet):
+            groups.append(out.obstacles)
+        else:
+            groups.extend(out.obstacles)
         configs.extend(out.configs)
     return groups, configs
 
@@ -217,9 +258,17 @@ def _fill_gains(field: dict[str, Any]) -> None:
 
 
 def build_problem(
-    robot: Robot, obstacles: list[ObstacleSet], goal: Mapping[str, Any], field: Mapping[str, Any]
+    robot: Robot,
+    obstacles: list[ObstacleSet],
+    goal: Mapping[str, Any],
+    field: Mapping[str, Any],
+    goal_fields: tuple[Field, ...] = (),
 ) -> Problem:
-    """The problem from a robot, obstacle groups and validated, filled goal and field tables."""
+    """The problem from a robot, obstacle groups and validated, filled goal and field tables.
+
+    ``goal_fields`` are goal terms besides the position attraction (see
+    :class:`BuiltGoal`).
+    """
     repulsion = field["repulsion"]
     self_cfg, jl_cfg = field["self_collision"], field["joint_limits"]
     world = World(robot, obstacles, self_collision=self_cfg["enabled"])
@@ -242,20 +291,30 @@ def build_problem(
     return Problem(
         robot, world, PositionAttraction(np.array(goal["position"]), field["k_att"]), fields,
         rho0=field["rho0"], self_rho0=self_cfg["rho0"],
-        full_hessian=field["hessian"] == "full",
+        full_hessian=field["hessian"] == "full", goal_fields=goal_fields,
     )
 
 
-def build_settings(solver: Mapping[str, Any], tolerance: float) -> SolverSettings:
-    """Solver settings from a validated ``[solver]`` table and the goal tolerance [m].
+def build_settings(
+    solver: Mapping[str, Any], tolerance: float, orientation_tolerance: float | None = None
+) -> SolverSettings:
+    """Solver settings from a validated ``[solver]`` table and the goal tolerances.
 
     An empty ``damping`` table leaves the damping to the step policy; keys given override
     that policy's default.
+
+    Args:
+        solver: The ``[solver]`` table.
+        tolerance: ``goal.tolerance`` [m].
+        orientation_tolerance: ``goal.orientation_tolerance`` [rad]; None (no orientation
+            goal) keeps the settings' default, which is then unused.
     """
     rest = {k: v for k, v in solver.items() if k != "damping"}
     damping = None
     if solver["damping"]:
         damping = dataclasses.replace(default_damping(solver["step"]), **solver["damping"])
+    if orientation_tolerance is not None:
+        rest["orientation_tolerance"] = orientation_tolerance
     return SolverSettings(**rest, damping=damping, tolerance=tolerance)
 
 
@@ -307,7 +366,8 @@ class Scene:
         solver = schema.check_solver(solver)
         config = copy.deepcopy(self.config)
         config["solver"] = solver
-        settings = build_settings(solver, config["goal"]["tolerance"])
+        goal = config["goal"]
+        settings = build_settings(solver, goal["tolerance"], goal.get("orientation_tolerance"))
         return dataclasses.replace(self, settings=settings, config=config)
 
 
@@ -332,14 +392,18 @@ def scene_from_dict(
     t = schema.check_top(d, source)
     directory = path.parent if path is not None else Path.cwd()
     built = _robot(t["robot"], directory)
-    groups, obstacle_cfgs = _obstacles(t.get("obstacles", []), built)
-    goal = schema.check_goal(t["goal"], built.robot.dim)
+    groups, obstacle_cfgs = _obstacles(t.get("obstacles", []), built, directory)
     field = schema.check_field(t.get("field", {}))
     _fill_gains(field)
+    if built.goal is None:
+        bg = BuiltGoal(built.robot, schema.check_goal(t["goal"], built.robot.dim))
+    else:
+        bg = built.goal(t["goal"], field)
+    goal = bg.config
     solver = schema.check_solver(t.get("solver", {}))
     name = t.get("name", Path(source).stem if path is not None else source)
-    problem = build_problem(built.robot, groups, goal, field)
-    settings = build_settings(solver, goal["tolerance"])
+    problem = build_problem(bg.robot, groups, goal, field, bg.goal_fields)
+    settings = build_settings(solver, goal["tolerance"], bg.orientation_tolerance)
     problem.check_start(built.q0)
     config = {
         "name": name, "robot": built.config, "goal": goal, "obstacles": obstacle_cfgs,
@@ -351,8 +415,10 @@ def scene_from_dict(
 __all__ = [
     "OBSTACLE_TYPES",
     "ROBOT_TYPES",
+    "BuiltGoal",
     "BuiltObstacles",
     "BuiltRobot",
+    "GoalBuilder",
     "ObstacleBuilder",
     "RobotBuilder",
     "Scene",

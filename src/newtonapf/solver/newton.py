@@ -36,10 +36,11 @@ Cost. When the DLS term is off (``lambda_max = 0``) the rule gives ``floor * sca
 whenever H is positive definite. A Cholesky factorisation of ``H + floor * scale * I``
 tests that in O(nq^3 / 3) and also solves the step. Only when it fails (H indefinite)
 is the spectrum computed; the shift term it leaves out is then below
-``2 * floor * scale``. When K < nq / 2, with ``B^T = Q R``, ``H = Q (R D R^T) Q^T``
-and g lies in range(Q), so the spectrum needs only the K x K eigenproblem of
-``S = R (D B) Q``: O(nq K^2), not O(nq^3). Otherwise, and always with the curvature
-term, the dense nq x nq one is used.
+``2 * floor * scale``. The spectrum is that of ``S = Q^T H Q = (B Q)^T (D B Q)``, with
+Q an orthonormal basis of range(B^T) from a rank-revealing (pivoted) QR: r x r with
+r = rank B <= min(K, nq), and g lies in range(Q), so the step is ``-Q (S + lambda I)^-1
+Q^T g``. With the curvature term, which couples every joint, it is the dense nq x nq
+problem.
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 from scipy.linalg import lapack
 
 from newtonapf.assembly import Model
@@ -84,13 +86,9 @@ class Damping:
             raise InputError("solver.damping.floor", f"must be > 0, got {self.floor}")
 
     def __call__(self, eigenvalues: np.ndarray, scale: float) -> float:
-        """Lambda for H's eigenvalues on the span of g (ascending) and the curvature scale."""
+        """Lambda for H's eigenvalues on the span of the task rows (ascending), and scale."""
         mu_min = float(eigenvalues[0])
-        # Exact zeros are directions g has no component along (dependent task rows, or
-        # the null space in the dense path): they are not a singularity of the task.
-        mags = np.abs(eigenvalues)
-        mags = mags[mags > 1e-12 * scale]
-        sigma_min = float(mags.min()) if mags.size else 0.0
+        sigma_min = float(np.min(np.abs(eigenvalues)))
         eps = self.epsilon * scale
         lam = self.floor * scale + self.shift * max(0.0, -mu_min)
         if sigma_min < eps:
@@ -124,6 +122,19 @@ def _eigvalsh(s: np.ndarray) -> np.ndarray:
     return w
 
 
+_RANK_TOL = 1e-10
+"""Task-row directions whose R diagonal is below this fraction of the largest are
+taken as dependent (they carry no component of g)."""
+
+
+def _span_basis(b: np.ndarray) -> np.ndarray:
+    """(nq, r) orthonormal basis of the span of the rows of ``b`` (K, nq)."""
+    q, r, _ = scipy.linalg.qr(b.T, mode="economic", pivoting=True, check_finite=False)
+    d = np.abs(np.diag(r))
+    rank = int(np.count_nonzero(d > _RANK_TOL * d[0])) if d.size and d[0] > 0 else 0
+    return q[:, : max(rank, 1)]
+
+
 def _spd_solve(a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
     """``a^-1 b`` by Cholesky (a is overwritten), or None if a is not positive definite."""
     c, info = lapack.dpotrf(a, lower=0, clean=0, overwrite_a=1)
@@ -139,10 +150,9 @@ def newton_step(model: Model, damping: Damping, extra: float = 0.0) -> NewtonSte
     ``extra`` [same units as lambda] is added to the rule's lambda; the safeguarded
     policy uses it for its Levenberg-Marquardt adaptation.
 
-    Uses the K x K reduced problem when H is factored and K < nq / 2, the dense one
-    otherwise (always with the curvature term). The spectrum is computed only when the
-    rule needs it; the solve itself is a Cholesky factorisation of a matrix that the
-    rule has made positive definite.
+    The spectrum is computed only when the rule needs it, on the span of the task rows
+    (dense, over all joints, with the curvature term); the solve itself is a Cholesky
+    factorisation of a matrix that the rule has made positive definite.
     """
     g = model.g
     nq = g.shape[0]
@@ -158,22 +168,26 @@ def newton_step(model: Model, damping: Damping, extra: float = 0.0) -> NewtonSte
         x = _spd_solve(h, g)
         if x is not None:
             return NewtonStep(-x, lam, None, None)
-    if model.curvature is None and k < nq // 2:
-        q, r = np.linalg.qr(b.T)  # (nq, K), (K, K)
-        s = r @ (model.drows @ q)
+    if model.curvature is None:
+        # Spectrum on the span of the task rows, in an orthonormal basis of it found by
+        # a rank-revealing QR: dependent rows add no direction, a nearly singular task
+        # direction stays in (its tiny eigenvalue is what the DLS term must see).
+        qb = _span_basis(b)
+        bq = b @ qb
+        s = bq.T @ (model.drows @ qb)
         s = 0.5 * (s + s.T)
         w = _eigvalsh(s)
         lam = damping(w, model.scale) + extra
-        s[np.diag_indices(k)] += lam
-        x = _spd_solve(s, q.T @ g)
-        dq = -(q @ x)
+        s[np.diag_indices(s.shape[0])] += lam
+        x = _spd_solve(s, qb.T @ g)
+        dq = None if x is None else -(qb @ x)
     else:
         h = model.hessian
         w = _eigvalsh(h)
         lam = damping(w, model.scale) + extra
         h[diag] += lam
         x = _spd_solve(h, g)
-        dq = -x
+        dq = None if x is None else -x
     if x is None:  # pragma: no cover - the rule makes the matrix positive definite
         raise FloatingPointError("damped Hessian is not positive definite")
     return NewtonStep(dq, lam, float(w[0]), float(w[-1]))

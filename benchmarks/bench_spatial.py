@@ -1,0 +1,257 @@
+"""Time of one solver iteration on spatial robots: Newton against gradient descent.
+
+One iteration is what the run loop does per step minus bookkeeping, as in
+``bench_planar.py``: forward kinematics and all distances at the configuration
+(``Problem.evaluate``), the assembly (``Problem.model``; gradient methods skip H) and the
+direction (the damped Newton solve with ``default_damping("safeguarded")``, or -g). The
+continuous collision check of a short step is timed separately.
+
+Scenes are seeded. The arm is in a bent start pose; M spheres of radius 3-6 cm are placed
+with their surfaces 4-12 cm from random points of random link capsules, so that several
+pairs are inside rho1, and none within rho0 + 1 cm of any link: the start is clear of
+every forbidden zone (``Problem.check_start`` passes). The fields are those of
+``newtonapf.scene.build.build_problem`` with the default gains: obstacle repulsion
+(rho0 = 0.03 m, rho1 = 0.13 m), self-collision (0.01 m, 0.05 m) and joint limits
+(0.0 rad, 0.15 rad; for robots that have limits), profile ``paper_c1``.
+
+- iiwa14 (7 joints, 8 capsules) with 10 spheres; the issue's target is <= 100 us per
+  Newton iteration on one core;
+- panda (7 joints, 15 capsules) with 10 spheres;
+- a 50-link spatial chain (``kinematics.chain.spatial_chain``, 0.1 m links of radius
+  0.02 m, no joint limits) with 20 spheres.
+
+Usage: ``python benchmarks/bench_spatial.py [--repeat 2000] [--profile]``. Prints a
+markdown table of medians with the machine and versions; ``--profile`` adds the top
+functions of the iiwa14 Newton iteration by own time (cProfile).
+"""
+
+from __future__ import annotations
+
+import os
+
+# One core, as the targets are stated: a multi-threaded BLAS only adds contention on
+# matrices this small. Must be set before numpy is imported.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import cProfile  # noqa: E402
+import io  # noqa: E402
+import pstats  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_planar import RHO0, RHO1, machine, median_us  # noqa: E402
+
+from newtonapf.defaults import default_k_rep  # noqa: E402
+from newtonapf.fields import (  # noqa: E402
+    Barrier,
+    Field,
+    JointLimitRepulsion,
+    ObstacleRepulsion,
+    PositionAttraction,
+    SelfCollisionRepulsion,
+)
+from newtonapf.geometry.obstacles import Spheres  # noqa: E402
+from newtonapf.geometry.proximity import World  # noqa: E402
+from newtonapf.kinematics.chain import spatial_chain  # noqa: E402
+from newtonapf.kinematics.pinocchio_robot import PinocchioRobot, coal, pin  # noqa: E402
+from newtonapf.problem import Problem  # noqa: E402
+from newtonapf.robots import load_robot  # noqa: E402
+from newtonapf.solver.newton import newton_step  # noqa: E402
+from newtonapf.solver.run import default_damping  # noqa: E402
+from newtonapf.solver.safety import step_is_safe  # noqa: E402
+
+SELF_RHO0, SELF_RHO1 = 0.01, 0.05
+"""Self-collision forbidden and influence distances [m]."""
+JL_RHO0, JL_RHO1 = 0.0, 0.15
+"""Joint-limit forbidden and influence distances [rad]."""
+PROFILE = "paper_c1"
+K_ATT = 1.0
+TARGET_US = 100.0
+"""The issue's target for one iiwa14 Newton iteration on one core [us]."""
+
+
+def fields_for(robot: PinocchioRobot) -> list[Field]:
+    """Repulsion fields as ``scene.build.build_problem`` makes them, default gains."""
+    fields: list[Field] = [
+        ObstacleRepulsion(Barrier(RHO0, RHO1, default_k_rep(K_ATT, RHO0, RHO1), PROFILE)),
+        SelfCollisionRepulsion(Barrier(
+            SELF_RHO0, SELF_RHO1, default_k_rep(K_ATT, SELF_RHO0, SELF_RHO1), PROFILE,
+            name="field.self_collision",
+        )),
+    ]
+    if robot.has_limits:
+        fields.append(JointLimitRepulsion(
+            Barrier(JL_RHO0, JL_RHO1, default_k_rep(K_ATT, JL_RHO0, JL_RHO1), PROFILE,
+                    name="field.joint_limits"),
+            robot.lower, robot.upper,
+        ))
+    return fields
+
+
+def near_spheres(robot: PinocchioRobot, q: np.ndarray, m: int, seed: int = 0) -> Spheres:
+    """m seeded spheres 4-12 cm outside random link capsules at ``q``, none within rho0 + 1 cm.
+
+    Args:
+        robot: The robot.
+        q: (nq,) configuration the spheres are placed around [rad].
+        m: Number of spheres.
+        seed: Random seed.
+    """
+    rng = np.random.default_rng(seed)
+    st = robot.state(q)
+    centers, radii = np.zeros((0, 3)), np.zeros(0)
+    while centers.shape[0] < m:
+        links = rng.integers(0, robot.n_links, m)
+        t = rng.uniform(0.0, 1.0, m)
+        base = st.seg_a[links] + t[:, None] * (st.seg_b[links] - st.seg_a[links])
+        u = rng.normal(size=(m, 3))
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        r = rng.uniform(0.03, 0.06, m)
+        gap = rng.uniform(0.04, 0.12, m)
+        cand = base + (robot.radii[links] + r + gap)[:, None] * u
+        # Keep the start clear of every forbidden zone, not just of the chosen link's.
+        rho = Spheres(cand, r).distances(st.seg_a, st.seg_b, robot.radii).min(axis=0)
+        keep = rho > RHO0 + 0.01
+        centers = np.concatenate((centers, cand[keep]))[:m]
+        radii = np.concatenate((radii, r[keep]))[:m]
+    return Spheres(centers, radii)
+
+
+def problem_for(robot: PinocchioRobot, q: np.ndarray, m: int, seed: int = 0) -> Problem:
+    """The robot among m spheres near it, goal 0.3 m from its end effector."""
+    world = World(robot, [near_spheres(robot, q, m, seed)])
+    goal = robot.state(q).p_world_ee + np.array([0.2, 0.2, -0.1])
+    problem = Problem(robot, world, PositionAttraction(goal, K_ATT), fields_for(robot),
+                      rho0=RHO0, self_rho0=SELF_RHO0)
+    problem.check_start(q)  # raises inside any forbidden zone or joint-limit band
+    return problem
+
+
+def cases() -> dict[str, tuple[Problem, np.ndarray]]:
+    """The benchmarked scenes by name: (problem, start configuration)."""
+    iiwa = load_robot("iiwa14")
+    q_iiwa = np.array([0.3, 0.6, -0.2, -1.2, 0.4, 0.8, 0.1])
+    panda = load_robot("panda")
+    q_panda = np.array([0.2, -0.3, 0.1, -2.0, 0.1, 1.8, 0.6])
+    chain = spatial_chain(50)
+    q_chain = np.full(50, 0.06)
+    return {
+        "iiwa14": (problem_for(iiwa, q_iiwa, 10), q_iiwa),
+        "panda": (problem_for(panda, q_panda, 10), q_panda),
+        "chain 50": (problem_for(chain, q_chain, 20), q_chain),
+    }
+
+
+def iteration_times(problem: Problem, q: np.ndarray, repeat: int) -> dict:
+    """Median times [us] of one Newton and one gradient iteration and of a step check."""
+    damping = default_damping("safeguarded")
+    ev = problem.evaluate(q)
+    model = problem.model(ev)
+
+    def newton():
+        e = problem.evaluate(q)
+        newton_step(problem.model(e), damping)
+
+    def gradient():
+        e = problem.evaluate(q)
+        return -problem.model(e, hessian=False).g
+
+    dq = newton_step(model, damping).dq
+    dq *= 0.01 / max(float(np.max(np.abs(dq))), 1e-12)
+    joints = int(np.count_nonzero(problem.joint_margins(q) < JL_RHO1))
+    return {
+        "nq": problem.nq,
+        "links": problem.robot.n_links,
+        "m": problem.world.n_obstacles,
+        "obstacle": len(ev.prox.obstacle),
+        "self": len(ev.prox.self_contacts),
+        "joints": joints,
+        "rows": model.rows.shape[0],
+        "newton": median_us(newton, repeat),
+        "gradient": median_us(gradient, repeat),
+        "check": median_us(lambda: step_is_safe(problem, ev, dq), repeat),
+    }
+
+
+def phase_times(problem: Problem, q: np.ndarray, repeat: int) -> dict[str, float]:
+    """Median times [us] of the parts of one Newton iteration, each timed on its own."""
+    damping = default_damping("safeguarded")
+    ev = problem.evaluate(q)
+    model = problem.model(ev)
+    return {
+        "robot.state (forward kinematics)": median_us(lambda: problem.robot.state(q), repeat),
+        "evaluate (state + distances + potential)": median_us(
+            lambda: problem.evaluate(q), repeat),
+        "model (field terms + assembly)": median_us(lambda: problem.model(ev), repeat),
+        "newton_step (damping + solve)": median_us(lambda: newton_step(model, damping), repeat),
+    }
+
+
+def profile_newton(problem: Problem, q: np.ndarray, n: int = 20000, top: int = 10) -> str:
+    """The ``top`` functions of ``n`` Newton iterations by own time, with their share."""
+    damping = default_damping("safeguarded")
+    prof = cProfile.Profile()
+    prof.enable()
+    for _ in range(n):
+        newton_step(problem.model(problem.evaluate(q)), damping)
+    prof.disable()
+    stats = pstats.Stats(prof, stream=io.StringIO()).stats
+    total = sum(v[2] for v in stats.values())
+    calls = sum(v[1] for v in stats.values())
+    rows = sorted(stats.items(), key=lambda kv: kv[1][2], reverse=True)[:top]
+    lines = [f"Top {top} functions by own time over {n} iterations (cProfile: "
+             f"{calls / n:.0f} calls and {1e6 * total / n:.0f} us per iteration under the "
+             "profiler):\n",
+             "| function | calls/it | tottime/it [us] | share |", "|---|---|---|---|"]
+    for (path, line, func), (_, ncalls, tt, _, _) in rows:
+        where = f"{Path(path).name}:{line}({func})" if line else func
+        lines.append(f"| `{where}` | {ncalls / n:.1f} | {1e6 * tt / n:.2f} | "
+                     f"{100 * tt / total:.1f}% |")
+    by_file: dict[str, float] = {}
+    for (path, line, _), v in stats.items():
+        key = Path(path).name if line else "C functions (numpy, pinocchio, coal, builtins)"
+        by_file[key] = by_file.get(key, 0.0) + v[2]
+    lines += ["\nOwn time by file:\n", "| file | share |", "|---|---|"]
+    for key, tt in sorted(by_file.items(), key=lambda kv: kv[1], reverse=True)[:top]:
+        lines.append(f"| {key} | {100 * tt / total:.1f}% |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the table (and the profile)."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeat", type=int, default=2000)
+    p.add_argument("--profile", action="store_true", help="profile the iiwa14 iteration")
+    args = p.parse_args(argv)
+    print(f"Machine: {machine()}, pinocchio {pin.__version__}, coal {coal.__version__}")
+    print("Medians of one iteration [us]; ratio = Newton / gradient, same run. Active: "
+          "obstacle + self pairs within rho1, joints within the limit band.\n")
+    print("| robot | joints | capsules | spheres | active pairs | active joints | H rows "
+          "| Newton [us] | gradient [us] | ratio | step check [us] |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    scenes = cases()
+    for name, (problem, q) in scenes.items():
+        r = iteration_times(problem, q, args.repeat)
+        print(f"| {name} | {r['nq']} | {r['links']} | {r['m']} | "
+              f"{r['obstacle']} + {r['self']} | {r['joints']} | {r['rows']} | "
+              f"{r['newton']:.1f} | {r['gradient']:.1f} | {r['newton'] / r['gradient']:.2f} | "
+              f"{r['check']:.1f} |")
+        sys.stdout.flush()
+    if args.profile:
+        problem, q = scenes["iiwa14"]
+        print("\niiwa14, parts of one Newton iteration timed alone (medians):\n")
+        print("| part | [us] |\n|---|---|")
+        for part, us in phase_times(problem, q, args.repeat).items():
+            print(f"| {part} | {us:.1f} |")
+        print()
+        print(profile_newton(problem, q))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,492 @@
+"""Spatial scene types: robots from URDF, generated chains, and 3-D obstacles.
+
+Importing this module (``newtonapf.scene`` does) registers the robot types ``urdf`` and
+``chain`` and the obstacle types ``sphere``, ``capsule``, ``box``, ``halfspace`` and
+``mesh``. pinocchio and coal (the ``spatial`` extra) are imported only when a spatial
+robot or a coal obstacle is built, so planar scenes never need them; without them such
+a scene fails with one line naming ``robot.type`` (or the obstacle's ``type``).
+
+The goal of a spatial robot is the position of a named frame, optionally with an
+orientation (a ``wxyz`` quaternion). See docs/scenes.md for every key.
+
+Default orientation gain. ``u = 0.5 k_att d^2 + 0.5 k_ori theta^2`` (position error d
+[m], rotation angle theta [rad]). With
+
+    k_ori = k_att * (goal.tolerance / goal.orientation_tolerance)^2
+
+both tolerances lie on the same level set of the goal potential: a run that is exactly
+at the position tolerance pays what it pays exactly at the orientation tolerance, so
+neither error is driven far below its tolerance while the other is still outside. The
+length ``tolerance / orientation_tolerance`` is a lever arm: theta rotates a point that
+far from the frame by ``d``. With the default tolerances (0.01 m, 0.02 rad) it is
+0.5 m, about a forearm of the shipped arms, and ``k_ori = 0.25 k_att`` [J/rad^2].
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import fields as dataclass_fields
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from newtonapf.errors import InputError, UnknownNameError
+from newtonapf.fields.orientation import OrientationAttraction, quaternion_to_matrix
+from newtonapf.geometry.obstacles import Spheres
+from newtonapf.kinematics.base import Robot
+from newtonapf.scene import schema
+from newtonapf.scene.build import (
+    BuiltGoal,
+    BuiltObstacles,
+    BuiltRobot,
+    register_obstacle_type,
+    register_robot_type,
+)
+from newtonapf.solver.run import SolverSettings
+
+EXTRA = "pip install 'newtonapf[spatial]'"
+
+HOME = {
+    "iiwa14": (0.0, math.pi / 6, 0.0, -math.pi / 2, 0.0, math.pi / 3, 0.0),
+    "panda": (0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4),
+}
+"""``q0 = "home"`` of each shipped model [rad]: elbow bent, flange pointing down."""
+
+URDF_KEYS = ("type", "model", "urdf", "package_dirs", "q0", "ee_frame", "allowed_collisions")
+CHAIN_KEYS = (
+    "type", "links", "link_length", "link_radius", "base", "base_orientation", "joint_limit",
+    "q0", "ee_frame",
+)
+GOAL_KEYS = ("frame", "position", "orientation", "tolerance", "orientation_tolerance", "k_ori")
+CHAIN_DEFAULTS = {"link_length": 0.1, "link_radius": 0.02}
+"""Defaults of ``robot.link_length`` and ``robot.link_radius`` for chains [m]."""
+
+ORIENTATION_TOLERANCE = next(
+    f.default for f in dataclass_fields(SolverSettings) if f.name == "orientation_tolerance"
+)
+"""Default ``goal.orientation_tolerance`` [rad]: the solver's own default."""
+
+
+def _import(module: str, key: str, kind: str) -> ModuleType:
+    """A module of the ``spatial`` extra; a one-line InputError on ``key`` without it.
+
+    Args:
+        module: The module to import.
+        key: Dotted key of the type that needs it, e.g. ``robot.type``.
+        kind: The type's name, e.g. ``urdf``.
+    """
+    try:
+        return importlib.import_module(module)
+    except ImportError as e:
+        cause = e.__cause__ or e
+        raise InputError(
+            key, f"'{kind}' needs pinocchio and coal, which cannot be imported ({cause}); {EXTRA}"
+        ) from None
+
+
+def quaternion(value: Any, key: str) -> list[float]:
+    """A ``wxyz`` quaternion of non-zero norm, normalised.
+
+    Raises:
+        InputError: On anything but 4 finite numbers, or a norm below 1e-12.
+    """
+    q = schema.vector(value, key, 4)
+    n = math.sqrt(sum(v * v for v in q))
+    if n < 1e-12:
+        raise InputError(key, "quaternion (w, x, y, z) has zero norm")
+    return [v / n for v in q]
+
+
+def _rotation(value: Any, key: str) -> tuple[list[float], np.ndarray]:
+    """(normalised quaternion, (3, 3) rotation) of an optional ``wxyz`` key."""
+    q = quaternion([1.0, 0.0, 0.0, 0.0] if value is None else value, key)
+    return q, quaternion_to_matrix(np.array(q))
+
+
+def _string(value: Any, key: str) -> str:
+    if not isinstance(value, str):
+        raise InputError(key, f"must be a string, got {schema.describe(value)}")
+    return value
+
+
+def _file(value: Any, key: str, directory: Path) -> Path:
+    """A file name, relative to the scene's folder unless absolute."""
+    p = Path(_string(value, key)).expanduser()
+    return p if p.is_absolute() else directory / p
+
+
+# -- robots ------------------------------------------------------------------------------
+
+
+def _q0(spec: Any, robot: Robot, key: str, named: Mapping[str, np.ndarray]) -> np.ndarray:
+    """The start configuration: a name in ``named``, ``"middle"``, or nq angles [rad]."""
+    names = {**named, "middle": None}
+    if isinstance(spec, str):
+        if spec not in names:
+            choices = " or ".join(f'"{n}"' for n in names)
+            raise InputError(key, f"must be {choices} or {robot.nq} angles [rad], got {spec!r}")
+        return robot.middle() if spec == "middle" else np.array(names[spec], dtype=float)
+    return np.array(schema.vector(spec, key, robot.nq, "rad"))
+
+
+def _allowed(value: Any, key: str) -> list[tuple[str, str]]:
+    """``[[name_a, name_b], ...]`` checked for shape; names are checked against the robot."""
+    if not isinstance(value, (list, tuple)):
+        raise InputError(
+            key, f"must be an array of [name, name] pairs, got {schema.describe(value)}"
+        )
+    out = []
+    for i, pair in enumerate(value):
+        k = f"{key}[{i}]"
+        if not (isinstance(pair, (list, tuple)) and len(pair) == 2):
+            raise InputError(k, "must be a pair of link or capsule names [name_a, name_b]")
+        out.append((_string(pair[0], f"{k}[0]"), _string(pair[1], f"{k}[1]")))
+    return out
+
+
+def _check_names(pairs: list[tuple[str, str]], robot: Any, key: str) -> None:
+    """Every name in ``pairs`` is a capsule (geometry) or link name of the robot."""
+    valid = set(robot.link_names) | set(robot.link_frames)
+    for i, pair in enumerate(pairs):
+        for j, name in enumerate(pair):
+            if name not in valid:
+                raise UnknownNameError(f"{key}[{i}][{j}]", name, valid)
+
+
+def _retarget(robot: Any, frame: str, allowed: tuple[tuple[str, str], ...]) -> Any:
+    """The same robot with another goal frame (a fresh wrapper of the same pinocchio model)."""
+    pr = importlib.import_module("newtonapf.kinematics.pinocchio_robot")
+    if frame == robot.ee_frame:
+        return robot
+    out = pr.PinocchioRobot(
+        robot.model, robot.collision_model, ee_frame=frame, allowed_pairs=allowed,
+        name=robot.name,
+    )
+    if hasattr(robot, "locked_joints"):
+        out.locked_joints = robot.locked_joints
+    return out
+
+
+def _goal_builder(robot: Any, allowed: tuple[tuple[str, str], ...]) -> Callable[..., BuiltGoal]:
+    def build(t: Any, field: Mapping[str, Any]) -> BuiltGoal:
+        return build_spatial_goal(t, field, robot, allowed)
+
+    return build
+
+
+def build_urdf(t: Mapping[str, Any], key: str, directory: Path) -> BuiltRobot:
+    """A :class:`PinocchioRobot` from a ``type = "urdf"`` robot table.
+
+    Exactly one of ``model`` (a shipped or example-robot-data name) and ``urdf`` (a file,
+    relative to the scene's folder; ``package_dirs`` resolve its ``package://`` paths).
+    """
+    t = schema.table(t, key, URDF_KEYS)
+    robots = _import("newtonapf.robots", f"{key}.type", "urdf")
+    pr = importlib.import_module("newtonapf.kinematics.pinocchio_robot")
+    if ("model" in t) == ("urdf" in t):
+        raise InputError(
+            f"{key}.model",
+            f"give exactly one of {key}.model (one of {', '.join(robots.available())}) "
+            f"and {key}.urdf (a file)",
+        )
+    if "package_dirs" in t and "urdf" not in t:
+        raise InputError(f"{key}.package_dirs", f"needs {key}.urdf")
+    ee = t.get("ee_frame")
+    if ee is not None:
+        ee = _string(ee, f"{key}.ee_frame")
+    extra = _allowed(t.get("allowed_collisions", []), f"{key}.allowed_collisions")
+    config: dict[str, Any] = {"type": "urdf"}
+    named: dict[str, Any] = {}
+    if "model" in t:
+        name = _string(t["model"], f"{key}.model")
+        if name not in robots.available():
+            raise UnknownNameError(f"{key}.model", name, robots.available())
+        defaults = tuple(robots.DEFAULT_ALLOWED.get(name, ()))
+        if name in robots.SHIPPED:
+            # Loaded with the defaults first, so that a wrong name is reported with its key.
+            robot = pr.PinocchioRobot.from_urdf(
+                robots.urdf_path(name), ee_frame=robots.DEFAULT_EE[name],
+                allowed_pairs=defaults,
+            )
+            named = {"home": HOME[name]}
+        else:
+            robot = robots.load_robot(name)
+        config["model"] = name
+    else:
+        path = _file(t["urdf"], f"{key}.urdf", directory)
+        dirs_value = t.get("package_dirs", [])
+        if not isinstance(dirs_value, (list, tuple)):
+            raise InputError(
+                f"{key}.package_dirs",
+                f"must be an array of folders, got {schema.describe(dirs_value)}",
+            )
+        dirs = [
+            str(_file(d, f"{key}.package_dirs[{i}]", directory))
+            for i, d in enumerate(dirs_value)
+        ]
+        defaults = ()
+        robot = pr.PinocchioRobot.from_urdf(path, package_dirs=dirs)
+        config["urdf"] = str(path)
+        config["package_dirs"] = dirs
+    if ee is not None and ee not in robot.frame_names:
+        raise UnknownNameError(f"{key}.ee_frame", ee, robot.frame_names)
+    _check_names(extra, robot, f"{key}.allowed_collisions")
+    allowed = (*defaults, *extra)
+    if extra or (ee is not None and ee != robot.ee_frame):
+        robot = pr.PinocchioRobot(
+            robot.model, robot.collision_model, ee_frame=ee or robot.ee_frame,
+            allowed_pairs=allowed, name=robot.name,
+        )
+    if "q0" not in t and not named:
+        raise InputError(f"{key}.q0", f'is required; expected "middle" or {robot.nq} angles [rad]')
+    q0_spec = t.get("q0", "home")
+    q0 = _q0(q0_spec, robot, f"{key}.q0", named)
+    config.update({
+        "q0": q0_spec if isinstance(q0_spec, str) else q0.tolist(), "ee_frame": robot.ee_frame,
+        "allowed_collisions": [list(p) for p in extra],
+    })
+    return BuiltRobot(robot, q0, config, default_obstacle="sphere",
+                      goal=_goal_builder(robot, allowed))
+
+
+def build_chain(t: Mapping[str, Any], key: str, directory: Path) -> BuiltRobot:
+    """A generated spatial chain (:func:`~newtonapf.kinematics.chain.spatial_chain`)."""
+    t = schema.table(t, key, CHAIN_KEYS, required=("links",), what={"links": "an integer >= 2"})
+    chain = _import("newtonapf.kinematics.chain", f"{key}.type", "chain")
+    n = schema.integer(t["links"], f"{key}.links", ge=2)
+    length = schema.number(
+        t.get("link_length", CHAIN_DEFAULTS["link_length"]), f"{key}.link_length", "m", gt=0
+    )
+    radius = schema.number(
+        t.get("link_radius", CHAIN_DEFAULTS["link_radius"]), f"{key}.link_radius", "m", ge=0
+    )
+    if not radius < 0.5 * length:
+        raise InputError(
+            f"{key}.link_radius",
+            f"must be below link_length / 2 = {0.5 * length:g} [m], got {radius:g}",
+        )
+    base = schema.vector(t.get("base", [0.0, 0.0, 0.0]), f"{key}.base", 3, "m")
+    base_q, rot = _rotation(t.get("base_orientation"), f"{key}.base_orientation")
+    limit = t.get("joint_limit")
+    if limit is not None:
+        limit = schema.number(limit, f"{key}.joint_limit", "rad", gt=0)
+    robot = chain.spatial_chain(n, length, radius, base, rot, joint_limit=limit)
+    ee = t.get("ee_frame")
+    if ee is not None:
+        ee = _string(ee, f"{key}.ee_frame")
+        if ee not in robot.frame_names:
+            raise UnknownNameError(f"{key}.ee_frame", ee, robot.frame_names)
+        robot = _retarget(robot, ee, ())
+    q0_spec = t.get("q0", "straight")
+    q0 = _q0(q0_spec, robot, f"{key}.q0", {"straight": np.zeros(n)})
+    config = {
+        "type": "chain", "links": n, "link_length": length, "link_radius": radius,
+        "base": base, "base_orientation": base_q, "joint_limit": limit,
+        "q0": q0_spec if isinstance(q0_spec, str) else q0.tolist(), "ee_frame": robot.ee_frame,
+    }
+    return BuiltRobot(robot, q0, config, default_obstacle="sphere", goal=_goal_builder(robot, ()))
+
+
+# -- goal --------------------------------------------------------------------------------
+
+
+def build_spatial_goal(
+    t: Any, field: Mapping[str, Any], robot: Any, allowed: tuple[tuple[str, str], ...]
+) -> BuiltGoal:
+    """The ``[goal]`` table of a spatial robot: a frame's position and orientation.
+
+    Args:
+        t: The table.
+        field: The validated ``[field]`` table (for ``k_att``).
+        robot: The built robot; its goal frame is ``goal.frame`` afterwards.
+        allowed: Its allowed self-collision pairs (kept when the frame changes).
+    """
+    t = schema.table(
+        t, "goal", GOAL_KEYS, required=("position",), what={"position": "3 numbers [m]"}
+    )
+    frame = t.get("frame", robot.ee_frame)
+    frame = _string(frame, "goal.frame")
+    if frame not in robot.frame_names:
+        raise UnknownNameError("goal.frame", frame, robot.frame_names)
+    robot = _retarget(robot, frame, allowed)
+    position = schema.vector(t["position"], "goal.position", 3, "m")
+    tolerance = schema.number(
+        t.get("tolerance", schema.GOAL_TOLERANCE), "goal.tolerance", "m", gt=0
+    )
+    config: dict[str, Any] = {
+        "frame": frame, "position": position, "tolerance": tolerance, "orientation": None,
+        "orientation_tolerance": None, "k_ori": None,
+    }
+    if "orientation" not in t:
+        for k in ("orientation_tolerance", "k_ori"):
+            if k in t:
+                raise InputError(f"goal.{k}", "has no effect without goal.orientation")
+        return BuiltGoal(robot, config)
+    q = quaternion(t["orientation"], "goal.orientation")
+    ang_tol = schema.number(
+        t.get("orientation_tolerance", ORIENTATION_TOLERANCE), "goal.orientation_tolerance",
+        "rad", gt=0,
+    )
+    k_ori = t.get("k_ori")
+    if k_ori is None:
+        k_ori = field["k_att"] * (tolerance / ang_tol) ** 2
+    k_ori = schema.number(k_ori, "goal.k_ori", "J/rad^2", gt=0)
+    config.update({"orientation": q, "orientation_tolerance": ang_tol, "k_ori": k_ori})
+    ori = OrientationAttraction(np.array(q), k_ori)
+    return BuiltGoal(robot, config, goal_fields=(ori,), orientation_tolerance=ang_tol)
+
+
+# -- obstacles ---------------------------------------------------------------------------
+
+
+def _need_3d(robot: Robot, key: str, kind: str) -> None:
+    if robot.dim != 3:
+        hint = "; use 'circle'" if kind == "sphere" else ""
+        raise InputError(f"{key}.type", f"'{kind}' needs a spatial robot, not {robot.dim}-D{hint}")
+
+
+def _coal(key: str, kind: str) -> ModuleType:
+    return _import("newtonapf.geometry.coal_obstacles", f"{key}.type", kind)
+
+
+def build_spheres(
+    entries: list[tuple[str, Mapping[str, Any]]], robot: Robot, directory: Path
+) -> BuiltObstacles:
+    """One :class:`Spheres` group from ``type = "sphere"`` obstacles (radius 0 is a point)."""
+    centers, radii, configs = [], [], []
+    for key, t in entries:
+        t = schema.table(t, key, ("type", "center", "radius"), required=("center",),
+                         what={"center": "3 numbers [m]"})
+        _need_3d(robot, key, "sphere")
+        center = schema.vector(t["center"], f"{key}.center", 3, "m")
+        radius = schema.number(t.get("radius", 0.0), f"{key}.radius", "m", ge=0)
+        centers.append(center)
+        radii.append(radius)
+        configs.append({"type": "sphere", "center": center, "radius": radius})
+    return BuiltObstacles(Spheres(np.array(centers), np.array(radii)), configs)
+
+
+def build_capsules(
+    entries: list[tuple[str, Mapping[str, Any]]], robot: Robot, directory: Path
+) -> BuiltObstacles:
+    """One :class:`Capsules` group: segments ``a``-``b`` with a radius."""
+    a, b, r, configs = [], [], [], []
+    for key, t in entries:
+        t = schema.table(t, key, ("type", "a", "b", "radius"), required=("a", "b"),
+                         what={"a": "3 numbers [m]", "b": "3 numbers [m]"})
+        _need_3d(robot, key, "capsule")
+        pa = schema.vector(t["a"], f"{key}.a", 3, "m")
+        pb = schema.vector(t["b"], f"{key}.b", 3, "m")
+        radius = schema.number(t.get("radius", 0.0), f"{key}.radius", "m", ge=0)
+        a.append(pa)
+        b.append(pb)
+        r.append(radius)
+        configs.append({"type": "capsule", "a": pa, "b": pb, "radius": radius})
+    mod = _coal(entries[0][0], "capsule")
+    return BuiltObstacles(mod.Capsules(np.array(a), np.array(b), np.array(r)), configs)
+
+
+def build_boxes(
+    entries: list[tuple[str, Mapping[str, Any]]], robot: Robot, directory: Path
+) -> BuiltObstacles:
+    """One :class:`Boxes` group: ``center``, full side lengths ``size``, ``orientation``."""
+    centers, halves, rots, configs = [], [], [], []
+    for key, t in entries:
+        t = schema.table(t, key, ("type", "center", "size", "orientation"),
+                         required=("center", "size"),
+                         what={"center": "3 numbers [m]", "size": "3 side lengths > 0 [m]"})
+        _need_3d(robot, key, "box")
+        center = schema.vector(t["center"], f"{key}.center", 3, "m")
+        size = schema.vector(t["size"], f"{key}.size", 3, "m", gt=0)
+        q, rot = _rotation(t.get("orientation"), f"{key}.orientation")
+        centers.append(center)
+        halves.append([0.5 * s for s in size])
+        rots.append(rot)
+        configs.append({"type": "box", "center": center, "size": size, "orientation": q})
+    mod = _coal(entries[0][0], "box")
+    return BuiltObstacles(mod.Boxes(np.array(centers), np.array(halves), np.array(rots)), configs)
+
+
+def build_halfspaces(
+    entries: list[tuple[str, Mapping[str, Any]]], robot: Robot, directory: Path
+) -> BuiltObstacles:
+    """One :class:`HalfSpaces` group: solid ``{x : n . x <= offset}`` (n = unit ``normal``).
+
+    The boundary is given by ``offset`` [m] or by a ``point`` on it, not both.
+    """
+    normals, offsets, configs = [], [], []
+    for key, t in entries:
+        t = schema.table(t, key, ("type", "normal", "offset", "point"), required=("normal",),
+                         what={"normal": "3 numbers, the outward normal"})
+        _need_3d(robot, key, "halfspace")
+        n = schema.vector(t["normal"], f"{key}.normal", 3)
+        norm = math.sqrt(sum(v * v for v in n))
+        if norm < 1e-12:
+            raise InputError(f"{key}.normal", "must be a non-zero vector")
+        n = [v / norm for v in n]
+        if ("offset" in t) == ("point" in t):
+            raise InputError(f"{key}.offset", f"give exactly one of {key}.offset and {key}.point")
+        if "point" in t:
+            p = schema.vector(t["point"], f"{key}.point", 3, "m")
+            d = sum(u * v for u, v in zip(n, p, strict=True))
+        else:
+            d = schema.number(t["offset"], f"{key}.offset", "m")
+        normals.append(n)
+        offsets.append(d)
+        configs.append({"type": "halfspace", "normal": n, "offset": d})
+    mod = _coal(entries[0][0], "halfspace")
+    return BuiltObstacles(mod.HalfSpaces(np.array(normals), offsets=np.array(offsets)), configs)
+
+
+def build_meshes(
+    entries: list[tuple[str, Mapping[str, Any]]], robot: Robot, directory: Path
+) -> BuiltObstacles:
+    """One :class:`Meshes` group per mesh (each has its own scale), measured by its hull.
+
+    Args:
+        entries: ``[(key, table), ...]``.
+        robot: The robot.
+        directory: Folder that relative ``file`` names resolve against.
+    """
+    groups, configs = [], []
+    for key, t in entries:
+        t = schema.table(t, key, ("type", "file", "position", "orientation", "scale"),
+                         required=("file",), what={"file": "a mesh file (STL, OBJ, ...)"})
+        _need_3d(robot, key, "mesh")
+        path = _file(t["file"], f"{key}.file", directory)
+        position = schema.vector(t.get("position", [0.0, 0.0, 0.0]), f"{key}.position", 3, "m")
+        q, rot = _rotation(t.get("orientation"), f"{key}.orientation")
+        scale = schema.scalar_or_vector(t.get("scale", 1.0), f"{key}.scale", 3, gt=0)
+        if not path.is_file():
+            raise InputError(f"{key}.file", f"mesh file not found: {path}")
+        mod = _coal(key, "mesh")
+        groups.append(mod.Meshes([path], np.array([position]), rot, scale, field=f"{key}.file"))
+        configs.append({"type": "mesh", "file": str(path), "position": position,
+                        "orientation": q, "scale": scale})
+    return BuiltObstacles(groups, configs)
+
+
+register_robot_type("urdf", build_urdf)
+register_robot_type("chain", build_chain)
+register_obstacle_type("sphere", build_spheres)
+register_obstacle_type("capsule", build_capsules)
+register_obstacle_type("box", build_boxes)
+register_obstacle_type("halfspace", build_halfspaces)
+register_obstacle_type("mesh", build_meshes)
+
+__all__ = [
+    "HOME",
+    "build_boxes",
+    "build_capsules",
+    "build_chain",
+    "build_halfspaces",
+    "build_meshes",
+    "build_spatial_goal",
+    "build_spheres",
+    "build_urdf",
+    "quaternion",
+]
