@@ -5,7 +5,8 @@ kinematics and all distances at the new configuration (``Problem.evaluate``), th
 assembly (``Problem.model``; gradient methods skip H) and the direction (the damped
 Newton solve, or -g). The continuous collision check of the step is timed separately:
 it costs nothing extra while the step is short against the clearances, and one more
-distance query per advancement otherwise.
+distance query per advancement otherwise. The step timed moves no link more than
+``STEP_MOTION``.
 
 Scenes are seeded: a chain of N links of 0.2 m in a gently curled pose, with M point
 obstacles placed 0.05-0.15 m from random points of the arm so that several pairs are
@@ -91,9 +92,15 @@ def median_us(fn, repeat: int) -> float:
     return statistics.median(times) / 1e3
 
 
-def iteration_times(n: int, m: int, repeat: int) -> dict:
-    """Median times of one Newton and one gradient iteration on the (n, m) scene."""
-    problem, q = scene(n, m)
+STEP_MOTION = 0.02
+"""Largest link motion of the step whose collision check is timed [m]: a typical step."""
+
+
+def time_iteration(problem: Problem, q: np.ndarray, repeat: int) -> dict:
+    """Median times [us] of one Newton and one gradient iteration and of a step check.
+
+    Also returns the active pairs (obstacle, self), joints near a limit and H rows.
+    """
     damping = default_damping("safeguarded")
     ev = problem.evaluate(q)
     model = problem.model(ev)
@@ -107,11 +114,14 @@ def iteration_times(n: int, m: int, repeat: int) -> dict:
         return -problem.model(e, hessian=False).g
 
     dq = newton_step(model, damping).dq
-    dq *= 0.01 / max(float(np.max(np.abs(dq))), 1e-12)
+    dq *= STEP_MOTION / max(float(problem.robot.motion_bound(dq, ev.state).max()), 1e-12)
     return {
-        "n": n,
+        "nq": problem.nq,
+        "links": problem.robot.n_links,
         "m": problem.world.n_obstacles,
-        "active": len(ev.prox.obstacle) + len(ev.prox.self_contacts),
+        "obstacle": len(ev.prox.obstacle),
+        "self": len(ev.prox.self_contacts),
+        "joints": int(np.count_nonzero(ev.clearance.joints < 0.15)),
         "rows": model.rows.shape[0],
         "newton": median_us(newton, repeat),
         "gradient": median_us(gradient, repeat),
@@ -159,8 +169,10 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---|---|---|---|---|---|")
     for n in (15, 50, 100, 200):
         for m in (10, 50):
-            r = iteration_times(n, m, args.repeat if n < 100 else args.repeat // 4)
-            print(f"| {n} | {r['m']} | {r['active']} | {r['rows']} | {r['newton']:.1f} | "
+            problem, q = scene(n, m)
+            r = time_iteration(problem, q, args.repeat if n < 100 else args.repeat // 4)
+            active = r["obstacle"] + r["self"]
+            print(f"| {n} | {r['m']} | {active} | {r['rows']} | {r['newton']:.1f} | "
                   f"{r['gradient']:.1f} | {r['newton'] / r['gradient']:.2f} | {r['check']:.1f} |")
             sys.stdout.flush()
     if not args.skip_test2:

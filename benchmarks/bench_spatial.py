@@ -44,7 +44,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_planar import RHO0, RHO1, machine, median_us  # noqa: E402
+from bench_planar import RHO0, RHO1, machine, median_us, time_iteration  # noqa: E402
 
 from newtonapf.defaults import default_k_rep  # noqa: E402
 from newtonapf.fields import (  # noqa: E402
@@ -63,7 +63,6 @@ from newtonapf.problem import Problem  # noqa: E402
 from newtonapf.robots import load_robot  # noqa: E402
 from newtonapf.solver.newton import newton_step  # noqa: E402
 from newtonapf.solver.run import default_damping  # noqa: E402
-from newtonapf.solver.safety import step_is_safe  # noqa: E402
 
 SELF_RHO0, SELF_RHO1 = 0.01, 0.05
 """Self-collision forbidden and influence distances [m]."""
@@ -147,37 +146,6 @@ def cases() -> dict[str, tuple[Problem, np.ndarray]]:
     }
 
 
-def iteration_times(problem: Problem, q: np.ndarray, repeat: int) -> dict:
-    """Median times [us] of one Newton and one gradient iteration and of a step check."""
-    damping = default_damping("safeguarded")
-    ev = problem.evaluate(q)
-    model = problem.model(ev)
-
-    def newton():
-        e = problem.evaluate(q)
-        newton_step(problem.model(e), damping)
-
-    def gradient():
-        e = problem.evaluate(q)
-        return -problem.model(e, hessian=False).g
-
-    dq = newton_step(model, damping).dq
-    dq *= 0.01 / max(float(np.max(np.abs(dq))), 1e-12)
-    joints = int(np.count_nonzero(problem.joint_margins(q) < JL_RHO1))
-    return {
-        "nq": problem.nq,
-        "links": problem.robot.n_links,
-        "m": problem.world.n_obstacles,
-        "obstacle": len(ev.prox.obstacle),
-        "self": len(ev.prox.self_contacts),
-        "joints": joints,
-        "rows": model.rows.shape[0],
-        "newton": median_us(newton, repeat),
-        "gradient": median_us(gradient, repeat),
-        "check": median_us(lambda: step_is_safe(problem, ev, dq), repeat),
-    }
-
-
 def phase_times(problem: Problem, q: np.ndarray, repeat: int) -> dict[str, float]:
     """Median times [us] of the parts of one Newton iteration, each timed on its own."""
     damping = default_damping("safeguarded")
@@ -236,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     scenes = cases()
     for name, (problem, q) in scenes.items():
-        r = iteration_times(problem, q, args.repeat)
+        r = time_iteration(problem, q, args.repeat)
         print(f"| {name} | {r['nq']} | {r['links']} | {r['m']} | "
               f"{r['obstacle']} + {r['self']} | {r['joints']} | {r['rows']} | "
               f"{r['newton']:.1f} | {r['gradient']:.1f} | {r['newton'] / r['gradient']:.2f} | "

@@ -304,10 +304,10 @@ def test_python_dash_m_newtonapf() -> None:
 # --------------------------------------------------------------------------------------
 
 
-def test_sign_flips_counts_reversals_of_consecutive_nonzero_increments() -> None:
-    # Increments +1, +1, -1, 0, +1, -2: reversals at (+1, -1) and (+1, -2); the zero
-    # between -1 and +1 makes that pair no reversal.
-    assert sign_flips(np.array([0.0, 1.0, 2.0, 1.0, 1.0, 2.0, 0.0])) == 2
+def test_sign_flips_counts_reversals_of_the_increment_across_pauses() -> None:
+    # Increments +1, +1, -1, 0, +1, -2: reversals at (+1, -1), (-1, [pause], +1) and
+    # (+1, -2); a zero increment is no move, so the motion still reversed across it.
+    assert sign_flips(np.array([0.0, 1.0, 2.0, 1.0, 1.0, 2.0, 0.0])) == 3
     assert sign_flips(np.array([0.0, 1.0, 2.0, 3.0])) == 0
     assert sign_flips(np.array([0.0])) == 0
 

@@ -17,6 +17,7 @@ from newtonapf.kinematics import PlanarChain
 from newtonapf.problem import Problem
 from newtonapf.reproduce import figures, tables
 from newtonapf.solver import SolverSettings, solve
+from newtonapf.summary import sign_flips
 
 # Table 3 of the paper.
 OBSTACLES = np.array([(0.2, 0.3), (0.2, 0.7), (0.15, 0.9), (0.37, 0.5), (0.6, 0.5),
@@ -89,12 +90,12 @@ def test_draw_scene_draws_the_arm_at_its_joints_with_equal_aspect(scene, runs):
     assert y0 < 0 and 3.0 < y1  # base and the upright tip
 
 
-def test_count_sign_flips():
-    assert figures.count_sign_flips(np.array([0.0, 1.0, 0.0, 1.0, 0.0])) == 3
-    assert figures.count_sign_flips(np.linspace(0.0, 1.0, 50)) == 0
+def test_sign_flips():
+    assert sign_flips(np.array([0.0, 1.0, 0.0, 1.0, 0.0])) == 3
+    assert sign_flips(np.linspace(0.0, 1.0, 50)) == 0
     # A pause (zero increment) between two moves the same way is not a flip.
-    assert figures.count_sign_flips(np.array([0.0, 1.0, 1.0, 2.0])) == 0
-    assert figures.count_sign_flips(np.array([0.0, 1.0, 1.0, 0.5])) == 1
+    assert sign_flips(np.array([0.0, 1.0, 1.0, 2.0])) == 0
+    assert sign_flips(np.array([0.0, 1.0, 1.0, 0.5])) == 1
 
 
 def test_every_figure_is_written(tmp_path, runs, scene):

@@ -27,14 +27,20 @@ def _min(a: np.ndarray) -> float:
     return float(np.min(a)) if np.size(a) else math.inf
 
 
-def sign_flips(x: np.ndarray) -> int:
-    """Number of consecutive increments of ``x`` that are both nonzero and of opposite sign.
+def sign_flips(x: np.ndarray, eps: float = 1e-12) -> int:
+    """How often the increment of ``x`` reverses direction: the zig-zag of Figs. 5-6.
 
     Args:
-        x: (T + 1,) a joint angle along a run [rad].
+        x: (T + 1,) a recorded coordinate along a run, e.g. joint 1 [rad].
+        eps: Increments with ``|dx| <= eps`` count as no move and are skipped, so a
+            reversal across a pause still counts once.
+
+    Returns:
+        The number of consecutive moving increments with opposite signs.
     """
-    d = np.diff(np.asarray(x, dtype=float))
-    return int(np.count_nonzero(d[1:] * d[:-1] < 0))
+    dx = np.diff(np.asarray(x, dtype=float))
+    s = np.sign(dx[np.abs(dx) > eps])
+    return int(np.count_nonzero(s[1:] != s[:-1]))
 
 
 def summarize(result: PlanResult, problem: Problem, settings: SolverSettings) -> dict[str, Any]:

@@ -32,6 +32,7 @@ from newtonapf.errors import InputError
 from newtonapf.fields.repulsion import ObstacleRepulsion
 from newtonapf.geometry.obstacles import Spheres
 from newtonapf.kinematics.planar import PlanarChain
+from newtonapf.summary import sign_flips
 from newtonapf.problem import Problem
 from newtonapf.solver.run import PlanResult
 
@@ -460,26 +461,11 @@ def fig4_joints_gd(path: Path, result: PlanResult) -> Path:
     return _fig_joints(path, result, "Test 1: joint angles, gradient descent")
 
 
-def count_sign_flips(x: np.ndarray, eps: float = 1e-12) -> int:
-    """How often the increment of ``x`` reverses direction (the zig-zag of Figs. 5-6).
-
-    Args:
-        x: (T + 1,) a recorded coordinate, e.g. joint 1 [rad].
-        eps: Increments with ``|dx| <= eps`` count as no move and are skipped.
-
-    Returns:
-        The number of consecutive nonzero increments with opposite signs.
-    """
-    dx = np.diff(np.asarray(x, dtype=float))
-    s = np.sign(dx[np.abs(dx) > eps])
-    return int(np.count_nonzero(s[1:] != s[:-1]))
-
-
 def _fig_joint1(path: Path, result: PlanResult, title: str, color: str, window: int) -> Path:
     stop = min(window, result.iterations)
     it = np.arange(stop + 1)
     q1 = result.q[: stop + 1, 0]
-    flips = count_sign_flips(q1)
+    flips = sign_flips(q1)
     fig = _figure(7.0, 4.8)
     top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=(3, 2))
     top.plot(it, q1, color=color, lw=1.0, marker="." if stop <= 120 else "", ms=3)
@@ -494,7 +480,7 @@ def _fig_joint1(path: Path, result: PlanResult, title: str, color: str, window: 
     bottom.set_xlim(0, max(stop, 1))
     top.set_title(
         f"{title}, iterations 0-{stop}: {flips} sign flips of Δq1\n"
-        f"({count_sign_flips(result.q[:, 0])} in the whole run of {result.iterations}"
+        f"({sign_flips(result.q[:, 0])} in the whole run of {result.iterations}"
         f" iterations, {_outcome(result)})"
     )
     return _save(fig, path)

@@ -39,8 +39,9 @@ is the spectrum computed; the shift term it leaves out is then below
 ``2 * floor * scale``. The spectrum is that of ``S = Q^T H Q = (B Q)^T (D B Q)``, with
 Q an orthonormal basis of range(B^T) from a rank-revealing (pivoted) QR: r x r with
 r = rank B <= min(K, nq), and g lies in range(Q), so the step is ``-Q (S + lambda I)^-1
-Q^T g``. With the curvature term, which couples every joint, it is the dense nq x nq
-problem.
+Q^T g``. When K >= nq the rows nearly always span all joints, so the dense nq x nq
+spectrum is used unless it has an eigenvalue below 1e-10 of its largest (then the
+basis decides). With the curvature term, which couples every joint, it is dense.
 """
 
 from __future__ import annotations
@@ -168,7 +169,17 @@ def newton_step(model: Model, damping: Damping, extra: float = 0.0) -> NewtonSte
         x = _spd_solve(h, g)
         if x is not None:
             return NewtonStep(-x, lam, None, None)
-    if model.curvature is None:
+    w = h = None
+    if model.curvature is not None or k >= nq:
+        h = model.hessian
+        w = _eigvalsh(h)
+        # With K >= nq the rows nearly always span every joint, and the dense spectrum
+        # is the one on the span. A tiny eigenvalue means dependent rows or a nearly
+        # singular task; only the rank-revealing basis below tells which.
+        tiny = np.min(np.abs(w)) <= _RANK_TOL * np.max(np.abs(w))
+        if model.curvature is None and tiny:
+            w = h = None
+    if h is None:
         # Spectrum on the span of the task rows, in an orthonormal basis of it found by
         # a rank-revealing QR: dependent rows add no direction, a nearly singular task
         # direction stays in (its tiny eigenvalue is what the DLS term must see).
@@ -182,8 +193,6 @@ def newton_step(model: Model, damping: Damping, extra: float = 0.0) -> NewtonSte
         x = _spd_solve(s, qb.T @ g)
         dq = None if x is None else -(qb @ x)
     else:
-        h = model.hessian
-        w = _eigvalsh(h)
         lam = damping(w, model.scale) + extra
         h[diag] += lam
         x = _spd_solve(h, g)
