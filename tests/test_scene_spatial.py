@@ -23,7 +23,7 @@ from newtonapf.scene import load_scene, read_toml, scene_from_dict  # noqa: E402
 from newtonapf.scene.spatial import HOME  # noqa: E402
 from newtonapf.solver import solve  # noqa: E402
 from newtonapf.summary import summarize  # noqa: E402
-from test_scene import SCENES  # noqa: E402
+from test_scene import ROOT, SCENES  # noqa: E402
 
 SPATIAL_SCENES = ["iiwa_spheres", "panda_shelf", "iiwa_pose", "chain20_spheres", "chain50_spheres"]
 # chain50_spheres is planned through the command line in test_cli_spatial.py.
@@ -218,7 +218,7 @@ URDF = """<?xml version="1.0"?>
   <joint name="j3" type="revolute">
     <parent link="l2"/><child link="l3"/>
     <origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
-    <limit lower="-1.5" upper="1.5" effort="1" velocity="1"/>
+    <limit lower="-2.5" upper="2.5" effort="1" velocity="1"/>
   </joint>
   <link name="l3">
     <collision><origin xyz="0 0 0.1"/>
@@ -269,7 +269,7 @@ def test_urdf_file_relative_to_the_scene_with_package_dirs(tmp_path: Path) -> No
     scene = load_scene(scene_file)
     robot = scene.problem.robot
     assert robot.nq == 3 and robot.ee_frame == "tip"
-    np.testing.assert_array_equal(robot.upper, [2.0, 2.0, 1.5])
+    np.testing.assert_array_equal(robot.upper, [2.0, 2.0, 2.5])
     assert robot.link_frames == ("l1", "l2", "l3")
     # The mesh cover encloses the scaled cube: half-diagonal of its 0.2 x 0.2 cross section.
     assert robot.radii[1] >= math.hypot(0.02, 0.02)
@@ -433,3 +433,95 @@ def test_orientation_goal_is_part_of_convergence() -> None:
     assert summary["final_orientation_error"] < 0.01
     assert summary["parameters"]["orientation_tolerance"] == 0.01
     assert summary["parameters"]["k_ori"] == pytest.approx((0.05 / 0.01) ** 2)
+
+
+def test_orientation_tolerance_is_one_setting_under_two_names() -> None:
+    s = math.sqrt(0.5)
+    d = with_(IIWA, goal={"orientation": [s, 0.0, s, 0.0]})
+    # goal.orientation_tolerance defaults to solver.orientation_tolerance ...
+    scene = scene_from_dict(with_(d, solver={"orientation_tolerance": 0.05}))
+    assert scene.settings.orientation_tolerance == 0.05
+    assert scene.config["goal"]["orientation_tolerance"] == 0.05
+    assert scene.config["goal"]["k_ori"] == pytest.approx((0.01 / 0.05) ** 2)
+    # ... which it sets when given, and an override changes both.
+    scene = scene_from_dict(with_(d, goal={"orientation_tolerance": 0.03}))
+    assert scene.settings.orientation_tolerance == 0.03
+    assert scene.config["solver"]["orientation_tolerance"] == 0.03
+    other = scene.with_overrides(orientation_tolerance=0.1)
+    assert other.settings.orientation_tolerance == 0.1
+    assert other.config["goal"]["orientation_tolerance"] == 0.1
+    assert scene.config["goal"]["orientation_tolerance"] == 0.03
+
+
+# --------------------------------------------------------------------------------------
+# docs/scenes.md keeps the defaults of the code.
+# --------------------------------------------------------------------------------------
+
+DOC = ROOT / "docs" / "scenes.md"
+
+
+def doc_defaults(heading: str) -> dict[str, str]:
+    """``{key: default cell}`` of the first table after a ``## ``/``### `` heading."""
+    lines = DOC.read_text().splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.lstrip("#").strip() == heading)
+    out: dict[str, str] = {}
+    header: list[str] | None = None
+    for ln in lines[start + 1:]:
+        if ln.startswith("#"):
+            break
+        if not ln.startswith("|"):
+            if out:
+                break
+            continue
+        cells = [c.strip() for c in ln.strip("|").split("|")]
+        if header is None:
+            header = cells
+            continue
+        if set(cells[0]) <= {"-"}:
+            continue
+        out[cells[0].strip("`")] = cells[header.index("default")]
+    return out
+
+
+def toml_literal(v: Any) -> str:
+    if isinstance(v, bool):
+        return f"`{'true' if v else 'false'}`"
+    if isinstance(v, str):
+        return f'`"{v}"`'
+    return f"`{v!r}`"
+
+
+def test_docs_solver_defaults_are_the_code_defaults() -> None:
+    import dataclasses
+
+    from newtonapf.solver.newton import Damping
+    from newtonapf.solver.run import SolverSettings
+
+    doc = doc_defaults("`[solver]`")
+    for f in dataclasses.fields(SolverSettings):
+        if f.name in ("damping", "tolerance"):
+            continue
+        assert doc[f.name] == toml_literal(f.default), f.name
+    doc = doc_defaults("`[solver.damping]`")
+    for f in dataclasses.fields(Damping):
+        if f.name != "lambda_max":
+            assert doc[f.name] == toml_literal(f.default), f.name
+
+
+def test_docs_field_goal_and_chain_defaults_are_the_code_defaults() -> None:
+    from newtonapf.defaults import K_ATT
+    from newtonapf.scene import schema
+    from newtonapf.scene.spatial import CHAIN_DEFAULTS
+
+    doc = doc_defaults("`[field]`")
+    assert (doc["rho0"], doc["rho1"]) == tuple(toml_literal(v) for v in schema.FIELD_DEFAULTS)
+    assert doc["k_att"] == toml_literal(K_ATT)
+    for heading, defaults in (("`[field.self_collision]`", schema.SELF_COLLISION_DEFAULTS),
+                              ("`[field.joint_limits]`", schema.JOINT_LIMIT_DEFAULTS)):
+        doc = doc_defaults(heading)
+        assert (doc["rho0"], doc["rho1"]) == tuple(toml_literal(v) for v in defaults)
+    for heading in ("Planar robots", "Spatial robots (`urdf`, `chain`)"):
+        assert doc_defaults(heading)["tolerance"] == toml_literal(schema.GOAL_TOLERANCE)
+    doc = doc_defaults('`type = "chain"`: a generated hyper-redundant spatial chain')
+    for key, value in CHAIN_DEFAULTS.items():
+        assert doc[key] == toml_literal(value)

@@ -120,8 +120,14 @@ class Problem:
         """Number of joints."""
         return self.robot.nq
 
-    def evaluate(self, q: np.ndarray) -> Evaluation:
-        """Forward kinematics, distances, clearances and potential at ``q`` (nq,) [rad]."""
+    def evaluate(self, q: np.ndarray, value: bool = True) -> Evaluation:
+        """Forward kinematics, distances, clearances and potential at ``q`` (nq,) [rad].
+
+        Args:
+            q: (nq,) configuration [rad].
+            value: Sum the fields' potentials; without it ``value`` is 0 where safe (the
+                continuous collision check needs only clearances).
+        """
         state = self.robot.state(q)
         prox = self.world.proximity(state, self._reach, self._self_reach)
         clearance = Clearance(
@@ -129,11 +135,13 @@ class Problem:
             prox.self_rho - self.self_rho0,
             self.joint_margins(state.q),
         )
-        if clearance.safe:
-            value = float(sum(f.value(state, prox) for f in self.fields))
+        if not clearance.safe:
+            u = np.inf
+        elif value:
+            u = float(sum(f.value(state, prox) for f in self.fields))
         else:
-            value = np.inf
-        return Evaluation(state, prox, value, clearance)
+            u = 0.0
+        return Evaluation(state, prox, u, clearance)
 
     def goal_error(self, state: RobotState) -> tuple[float, float]:
         """(position error [m], orientation error [rad]) of the goal frame at ``state``.

@@ -32,9 +32,9 @@ from newtonapf.errors import InputError
 from newtonapf.fields.repulsion import ObstacleRepulsion
 from newtonapf.geometry.obstacles import Spheres
 from newtonapf.kinematics.planar import PlanarChain
-from newtonapf.summary import sign_flips
 from newtonapf.problem import Problem
 from newtonapf.solver.run import PlanResult
+from newtonapf.summary import sign_flips
 
 DPI = 120
 """Resolution of every PNG [dots per inch]."""

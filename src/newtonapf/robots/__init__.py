@@ -22,8 +22,19 @@ DEFAULT_EE = {"iiwa14": "iiwa_link_ee", "panda": "panda_hand_tcp"}
 # configurations within the limits): the covers of the wrist housings around one joint.
 # They can never be separated, so checking them would refuse every start.
 DEFAULT_ALLOWED = {
-    "iiwa14": (("iiwa_link_5_0", "iiwa_link_7_0"),),
-    "panda": (("panda_link3_1", "panda_link5_0"),),
+    # Capsule covers that touch, or stay inside the default self-collision band
+    # (rho1 = 0.05 m), at every configuration (3000 random samples): their repulsion
+    # would never switch off and would hold the arm away from goals in open space.
+    "iiwa14": (
+        ("iiwa_link_5_0", "iiwa_link_7_0"),
+        ("iiwa_link_0", "iiwa_link_2"),
+        ("iiwa_link_3", "iiwa_link_5"),
+    ),
+    "panda": (
+        ("panda_link3_1", "panda_link5_0"),
+        ("panda_link5", "panda_link7"),
+        ("panda_link1", "panda_link3"),
+    ),
 }
 
 ERD_PREFIX = "erd:"

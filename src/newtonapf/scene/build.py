@@ -49,8 +49,8 @@ class BuiltGoal:
         config: The ``[goal]`` table, validated, with defaults filled; it has at least
             ``position`` [m] and ``tolerance`` [m].
         goal_fields: Goal terms besides the position attraction (an orientation).
-        orientation_tolerance: Goal tolerance on the orientation [rad]; None without an
-            orientation goal.
+        orientation_tolerance: Goal tolerance on the orientation [rad], which becomes
+            ``solver.orientation_tolerance``; None without an orientation goal.
     """
 
     robot: Robot
@@ -59,8 +59,9 @@ class BuiltGoal:
     orientation_tolerance: float | None = None
 
 
-GoalBuilder = Callable[[Any, Mapping[str, Any]], BuiltGoal]
-"""``(goal table, field table) -> BuiltGoal``; the field table is validated, gains filled."""
+GoalBuilder = Callable[[Any, Mapping[str, Any], Mapping[str, Any]], BuiltGoal]
+"""``(goal table, field table, solver table) -> BuiltGoal``; the field and solver tables
+are validated with every default filled (gains too)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -295,26 +296,16 @@ def build_problem(
     )
 
 
-def build_settings(
-    solver: Mapping[str, Any], tolerance: float, orientation_tolerance: float | None = None
-) -> SolverSettings:
-    """Solver settings from a validated ``[solver]`` table and the goal tolerances.
+def build_settings(solver: Mapping[str, Any], tolerance: float) -> SolverSettings:
+    """Solver settings from a validated ``[solver]`` table and the goal tolerance [m].
 
     An empty ``damping`` table leaves the damping to the step policy; keys given override
     that policy's default.
-
-    Args:
-        solver: The ``[solver]`` table.
-        tolerance: ``goal.tolerance`` [m].
-        orientation_tolerance: ``goal.orientation_tolerance`` [rad]; None (no orientation
-            goal) keeps the settings' default, which is then unused.
     """
     rest = {k: v for k, v in solver.items() if k != "damping"}
     damping = None
     if solver["damping"]:
         damping = dataclasses.replace(default_damping(solver["step"]), **solver["damping"])
-    if orientation_tolerance is not None:
-        rest["orientation_tolerance"] = orientation_tolerance
     return SolverSettings(**rest, damping=damping, tolerance=tolerance)
 
 
@@ -367,7 +358,9 @@ class Scene:
         config = copy.deepcopy(self.config)
         config["solver"] = solver
         goal = config["goal"]
-        settings = build_settings(solver, goal["tolerance"], goal.get("orientation_tolerance"))
+        if goal.get("orientation_tolerance") is not None:  # the same setting, kept in step
+            goal["orientation_tolerance"] = solver["orientation_tolerance"]
+        settings = build_settings(solver, goal["tolerance"])
         return dataclasses.replace(self, settings=settings, config=config)
 
 
@@ -395,15 +388,17 @@ def scene_from_dict(
     groups, obstacle_cfgs = _obstacles(t.get("obstacles", []), built, directory)
     field = schema.check_field(t.get("field", {}))
     _fill_gains(field)
+    solver = schema.check_solver(t.get("solver", {}))
     if built.goal is None:
         bg = BuiltGoal(built.robot, schema.check_goal(t["goal"], built.robot.dim))
     else:
-        bg = built.goal(t["goal"], field)
+        bg = built.goal(t["goal"], field, solver)
     goal = bg.config
-    solver = schema.check_solver(t.get("solver", {}))
+    if bg.orientation_tolerance is not None:
+        solver["orientation_tolerance"] = bg.orientation_tolerance
     name = t.get("name", Path(source).stem if path is not None else source)
     problem = build_problem(bg.robot, groups, goal, field, bg.goal_fields)
-    settings = build_settings(solver, goal["tolerance"], bg.orientation_tolerance)
+    settings = build_settings(solver, goal["tolerance"])
     problem.check_start(built.q0)
     config = {
         "name": name, "robot": built.config, "goal": goal, "obstacles": obstacle_cfgs,

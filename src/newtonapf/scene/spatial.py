@@ -27,7 +27,6 @@ from __future__ import annotations
 import importlib
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import fields as dataclass_fields
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -46,7 +45,6 @@ from newtonapf.scene.build import (
     register_obstacle_type,
     register_robot_type,
 )
-from newtonapf.solver.run import SolverSettings
 
 EXTRA = "pip install 'newtonapf[spatial]'"
 
@@ -64,11 +62,6 @@ CHAIN_KEYS = (
 GOAL_KEYS = ("frame", "position", "orientation", "tolerance", "orientation_tolerance", "k_ori")
 CHAIN_DEFAULTS = {"link_length": 0.1, "link_radius": 0.02}
 """Defaults of ``robot.link_length`` and ``robot.link_radius`` for chains [m]."""
-
-ORIENTATION_TOLERANCE = next(
-    f.default for f in dataclass_fields(SolverSettings) if f.name == "orientation_tolerance"
-)
-"""Default ``goal.orientation_tolerance`` [rad]: the solver's own default."""
 
 
 def _import(module: str, key: str, kind: str) -> ModuleType:
@@ -157,23 +150,26 @@ def _check_names(pairs: list[tuple[str, str]], robot: Any, key: str) -> None:
                 raise UnknownNameError(f"{key}[{i}][{j}]", name, valid)
 
 
-def _retarget(robot: Any, frame: str, allowed: tuple[tuple[str, str], ...]) -> Any:
-    """The same robot with another goal frame (a fresh wrapper of the same pinocchio model)."""
+def _rewrap(robot: Any, frame: str, allowed: tuple[tuple[str, str], ...]) -> Any:
+    """The same pinocchio model with goal frame ``frame`` and exactly ``allowed`` pairs."""
     pr = importlib.import_module("newtonapf.kinematics.pinocchio_robot")
-    if frame == robot.ee_frame:
-        return robot
     out = pr.PinocchioRobot(
         robot.model, robot.collision_model, ee_frame=frame, allowed_pairs=allowed,
         name=robot.name,
     )
-    if hasattr(robot, "locked_joints"):
+    if hasattr(robot, "locked_joints"):  # example-robot-data models
         out.locked_joints = robot.locked_joints
     return out
 
 
+def _retarget(robot: Any, frame: str, allowed: tuple[tuple[str, str], ...]) -> Any:
+    """The robot with goal frame ``frame``: itself when it already has it."""
+    return robot if frame == robot.ee_frame else _rewrap(robot, frame, allowed)
+
+
 def _goal_builder(robot: Any, allowed: tuple[tuple[str, str], ...]) -> Callable[..., BuiltGoal]:
-    def build(t: Any, field: Mapping[str, Any]) -> BuiltGoal:
-        return build_spatial_goal(t, field, robot, allowed)
+    def build(t: Any, field: Mapping[str, Any], solver: Mapping[str, Any]) -> BuiltGoal:
+        return build_spatial_goal(t, field, solver, robot, allowed)
 
     return build
 
@@ -207,7 +203,7 @@ def build_urdf(t: Mapping[str, Any], key: str, directory: Path) -> BuiltRobot:
             raise UnknownNameError(f"{key}.model", name, robots.available())
         defaults = tuple(robots.DEFAULT_ALLOWED.get(name, ()))
         if name in robots.SHIPPED:
-            # Loaded with the defaults first, so that a wrong name is reported with its key.
+            # With the model's own pairs; the scene's are checked by name and added below.
             robot = pr.PinocchioRobot.from_urdf(
                 robots.urdf_path(name), ee_frame=robots.DEFAULT_EE[name],
                 allowed_pairs=defaults,
@@ -237,10 +233,7 @@ def build_urdf(t: Mapping[str, Any], key: str, directory: Path) -> BuiltRobot:
     _check_names(extra, robot, f"{key}.allowed_collisions")
     allowed = (*defaults, *extra)
     if extra or (ee is not None and ee != robot.ee_frame):
-        robot = pr.PinocchioRobot(
-            robot.model, robot.collision_model, ee_frame=ee or robot.ee_frame,
-            allowed_pairs=allowed, name=robot.name,
-        )
+        robot = _rewrap(robot, ee or robot.ee_frame, allowed)
     if "q0" not in t and not named:
         raise InputError(f"{key}.q0", f'is required; expected "middle" or {robot.nq} angles [rad]')
     q0_spec = t.get("q0", "home")
@@ -295,13 +288,19 @@ def build_chain(t: Mapping[str, Any], key: str, directory: Path) -> BuiltRobot:
 
 
 def build_spatial_goal(
-    t: Any, field: Mapping[str, Any], robot: Any, allowed: tuple[tuple[str, str], ...]
+    t: Any,
+    field: Mapping[str, Any],
+    solver: Mapping[str, Any],
+    robot: Any,
+    allowed: tuple[tuple[str, str], ...],
 ) -> BuiltGoal:
     """The ``[goal]`` table of a spatial robot: a frame's position and orientation.
 
     Args:
         t: The table.
         field: The validated ``[field]`` table (for ``k_att``).
+        solver: The validated ``[solver]`` table: ``solver.orientation_tolerance`` is the
+            default of ``goal.orientation_tolerance`` (one setting, two names).
         robot: The built robot; its goal frame is ``goal.frame`` afterwards.
         allowed: Its allowed self-collision pairs (kept when the frame changes).
     """
@@ -328,8 +327,8 @@ def build_spatial_goal(
         return BuiltGoal(robot, config)
     q = quaternion(t["orientation"], "goal.orientation")
     ang_tol = schema.number(
-        t.get("orientation_tolerance", ORIENTATION_TOLERANCE), "goal.orientation_tolerance",
-        "rad", gt=0,
+        t.get("orientation_tolerance", solver["orientation_tolerance"]),
+        "goal.orientation_tolerance", "rad", gt=0,
     )
     k_ori = t.get("k_ori")
     if k_ori is None:

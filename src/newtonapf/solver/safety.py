@@ -76,10 +76,15 @@ def step_is_safe(
         if tau <= 1e-9 or evals >= max_evals:
             return False, None, evals
         t += tau
-        c = problem.evaluate(q0 + t * dq).clearance
+        mid = problem.evaluate(q0 + t * dq, value=False)
+        c = mid.clearance
         evals += 1
         if not c.safe:
             return False, None, evals
+        # A speed bound for the rest of the path from where it has got to, per unit of
+        # the original t: often much tighter once the arm has moved.
+        rest = robot.motion_bound((1.0 - t) * dq, mid.state) / (1.0 - t)
+        bound = np.minimum(bound, rest)
     end = problem.evaluate(q0 + dq)
     evals += 1
     if not end.clearance.safe:
