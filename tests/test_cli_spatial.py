@@ -153,7 +153,8 @@ def _obstacle(i: int | None, **items: Any) -> Callable[[dict[str, Any], Path], N
 def _malformed_urdf(d: dict[str, Any], tmp: Path) -> None:
     (tmp / "broken.urdf").write_text(BAD_URDF)
     robot = d["robot"]
-    del robot["model"], robot["allowed_collisions"]
+    del robot["model"]
+    robot.pop("allowed_collisions", None)
     robot["urdf"] = "broken.urdf"  # relative to the scene file's folder
     robot["q0"] = "middle"
 

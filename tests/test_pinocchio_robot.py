@@ -210,14 +210,22 @@ def test_self_pairs_skip_same_and_adjacent_joints(robot):
             adjacent = lj[a] == lj[b] or parents[lj[a]] == lj[b] or parents[lj[b]] == lj[a]
             if adjacent:
                 assert (a, b) not in got
-    n_expected = sum(
-        1
+    non_adjacent = {
+        (a, b)
         for a in range(robot.n_links)
         for b in range(a + 1, robot.n_links)
         if not (lj[a] == lj[b] or parents[lj[a]] == lj[b] or parents[lj[b]] == lj[a])
-    )
+    }
+
+    def members(name):
+        # A name is one capsule (geometry name) or every capsule of a link (frame name).
+        return {i for i in range(robot.n_links)
+                if name in (robot.link_names[i], robot.link_frames[i])}
+
     allowed = DEFAULT_ALLOWED.get(robot.name, ())
-    assert len(got) == n_expected - len(allowed)
+    removed = {(min(a, b), max(a, b)) for x, y in allowed for a in members(x) for b in members(y)}
+    assert all(members(x) and members(y) for x, y in allowed)
+    assert got == non_adjacent - removed
 
 
 def test_allowed_pairs_by_link_and_geometry_name():

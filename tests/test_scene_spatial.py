@@ -157,14 +157,19 @@ def test_q0_middle_and_angles() -> None:
 
 def test_allowed_collisions_add_to_the_model_defaults() -> None:
     base = scene_from_dict(IIWA).problem.world.pairs
-    d = with_(IIWA, robot={"allowed_collisions": [["iiwa_link_0", "iiwa_link_2"],
-                                                    ["iiwa_link_3_0", "iiwa_link_5"]]})
+    robot = scene_from_dict(IIWA).problem.robot
+    before = {(robot.link_names[a], robot.link_names[b]) for a, b in base}
+    assert ("iiwa_link_1_0", "iiwa_link_4_0") in before
+    assert ("iiwa_link_2_0", "iiwa_link_6_0") in before
+    d = with_(IIWA, robot={"allowed_collisions": [["iiwa_link_1", "iiwa_link_4"],
+                                                    ["iiwa_link_2_0", "iiwa_link_6"]]})
     scene = scene_from_dict(d)
     robot = scene.problem.robot
     names = {(robot.link_names[a], robot.link_names[b]) for a, b in scene.problem.world.pairs}
+    assert ("iiwa_link_1_0", "iiwa_link_4_0") not in names
+    assert ("iiwa_link_2_0", "iiwa_link_6_0") not in names
+    assert ("iiwa_link_5_0", "iiwa_link_7_0") not in names  # the model defaults stay out
     assert ("iiwa_link_0_0", "iiwa_link_2_0") not in names
-    assert ("iiwa_link_3_0", "iiwa_link_5_0") not in names
-    assert ("iiwa_link_5_0", "iiwa_link_7_0") not in names  # the model default stays out
     assert len(names) == len(base) - 2
 
 
