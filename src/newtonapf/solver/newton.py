@@ -41,7 +41,9 @@ Q an orthonormal basis of range(B^T) from a rank-revealing (pivoted) QR: r x r w
 r = rank B <= min(K, nq), and g lies in range(Q), so the step is ``-Q (S + lambda I)^-1
 Q^T g``. When K >= nq the rows nearly always span all joints, so the dense nq x nq
 spectrum is used unless it has an eigenvalue below 1e-10 of its largest (then the
-basis decides). With the curvature term, which couples every joint, it is dense.
+basis decides). With the curvature term, which couples every joint, it is dense. Up to
+32 joints, one dense eigendecomposition does it all: eigenvectors with ``|B v|`` below
+1e-10 of the largest are the directions outside the span, and are dropped.
 """
 
 from __future__ import annotations
@@ -49,7 +51,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 from scipy.linalg import lapack
 
 from newtonapf.assembly import Model
@@ -128,11 +129,26 @@ _RANK_TOL = 1e-10
 taken as dependent (they carry no component of g)."""
 
 
+_SMALL = 32
+"""Up to this many joints the spectrum comes from one dense eigendecomposition."""
+
+
+def _eigh(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Ascending eigenvalues and eigenvectors of a symmetric matrix."""
+    w, v, info = lapack.dsyevd(s, compute_v=1, lower=1)
+    if info != 0:  # pragma: no cover - LAPACK failure on a finite symmetric matrix
+        w, v = np.linalg.eigh(s)
+    return w, v
+
+
 def _span_basis(b: np.ndarray) -> np.ndarray:
     """(nq, r) orthonormal basis of the span of the rows of ``b`` (K, nq)."""
-    q, r, _ = scipy.linalg.qr(b.T, mode="economic", pivoting=True, check_finite=False)
-    d = np.abs(np.diag(r))
+    a = np.array(b.T, order="F")
+    qr, _, tau, _, _ = lapack.dgeqp3(a)
+    k = min(a.shape)
+    d = np.abs(np.diag(qr[:k, :k]))
     rank = int(np.count_nonzero(d > _RANK_TOL * d[0])) if d.size and d[0] > 0 else 0
+    q, _, _ = lapack.dorgqr(qr[:, :k], tau[:k])
     return q[:, : max(rank, 1)]
 
 
@@ -169,6 +185,19 @@ def newton_step(model: Model, damping: Damping, extra: float = 0.0) -> NewtonSte
         x = _spd_solve(h, g)
         if x is not None:
             return NewtonStep(-x, lam, None, None)
+    if nq <= _SMALL:
+        # One symmetric eigendecomposition gives the spectrum and the step. Eigenvectors
+        # the task rows do not see (|B v| ~ 0) are directions g has no component along:
+        # they are dropped, so only the span of the rows is seen by the rule.
+        h = model.hessian
+        w, v = _eigh(h)
+        if model.curvature is None:
+            seen = np.sqrt(np.einsum("kn,kn->n", b @ v, b @ v))
+            keep = seen > _RANK_TOL * max(float(seen.max()), 1e-300)
+            w, v = w[keep], v[:, keep]
+        lam = damping(w, model.scale) + extra
+        dq = -(v @ ((v.T @ g) / (w + lam)))
+        return NewtonStep(dq, lam, float(w[0]), float(w[-1]))
     w = h = None
     if model.curvature is not None or k >= nq:
         h = model.hessian
