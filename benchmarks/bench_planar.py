@@ -129,16 +129,31 @@ def time_iteration(problem: Problem, q: np.ndarray, repeat: int) -> dict:
     }
 
 
-def test2_time_to_goal() -> dict:
-    """Wall time to the goal on Test 2 with the reproduction's paper-step settings."""
-    from newtonapf.reproduce import config
-    from newtonapf.reproduce.runs import run_paper
+def test2_time_to_goal(repeat: int = 3) -> dict:
+    """Wall time of ``solve`` to the goal on Test 2, paper step, reproduction settings.
 
+    The scene is loaded and the solver warmed up first; the median of ``repeat`` solves
+    is reported (one for gradient descent, whose runs take seconds).
+    """
+    from newtonapf.reproduce import config
+    from newtonapf.reproduce.runs import load
+    from newtonapf.solver.run import SolverSettings, solve
+
+    scene = load("test2", config.PAPER_PROFILE)
     out = {}
-    for method in ("newton", "gd"):
-        t0 = time.perf_counter()
-        r = run_paper("test2", method, config.ALPHA["test2"][method]).result
-        out[method] = (time.perf_counter() - t0, r.iterations, r.reason)
+    for method, runs in (("newton", repeat), ("gd", 1)):
+        settings = SolverSettings(
+            method=method, step="paper", alpha=config.ALPHA["test2"][method],
+            tolerance=scene.settings.tolerance, max_iterations=config.MAX_ITERATIONS["test2"],
+            stall_window=config.STALL_WINDOW,
+        )
+        solve(scene.problem, scene.q0, SolverSettings(method=method, max_iterations=5))
+        times = []
+        for _ in range(runs):
+            t0 = time.perf_counter()
+            r = solve(scene.problem, scene.q0, settings)
+            times.append(time.perf_counter() - t0)
+        out[method] = (statistics.median(times), r.iterations, r.reason)
     return out
 
 
