@@ -35,6 +35,14 @@ class Model:
     curvature: np.ndarray | None = None
     scale: float = 1.0
 
+    def restricted(self, free: np.ndarray) -> Model:
+        """The model over the joints in ``free`` (a (nq,) mask), the others held still."""
+        curvature = None if self.curvature is None else self.curvature[np.ix_(free, free)]
+        return Model(
+            self.value, self.g[free], self.rows[:, free], self.drows[:, free], curvature,
+            self.scale,
+        )
+
     @property
     def hessian(self) -> np.ndarray:
         """(nq, nq) ``sum J^T hess u J`` (eq. 3), plus the curvature term if present."""

@@ -65,8 +65,20 @@ class Direction:
         self.velocity: np.ndarray | None = None
         self.boost = 0.0
 
-    def descent(self, model: Model) -> tuple[np.ndarray, float]:
-        """(direction, lambda): the raw descent direction (``q + d`` lowers u)."""
+    def descent(self, model: Model, blocked: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+        """(direction, lambda): the raw descent direction (``q + d`` lowers u).
+
+        Args:
+            model: The local model.
+            blocked: (nq,) joints held at a limit; the direction is solved for the
+                others only (projected Newton), and is 0 along these.
+        """
+        if blocked is not None and blocked.any():
+            free = ~blocked
+            d = np.zeros(model.g.shape[0])
+            sub = model.restricted(free)
+            d[free], lam = self.descent(sub)
+            return d, lam
         if self.method == "newton":
             step = newton_step(model, self.damping, self.boost * model.scale)
             return step.dq, step.damping
@@ -84,6 +96,34 @@ class Direction:
         self.velocity = None
 
 
+def clamp_to_limits(problem: Problem, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """The step with its end point clipped into the joint limits (the hard clamp).
+
+    The clipped step is still a straight joint path, so the continuous check applies
+    to it unchanged.
+    """
+    robot = problem.robot
+    if not robot.has_limits:
+        return dq
+    return np.clip(q + dq, robot.lower, robot.upper) - q
+
+
+def blocked_joints(problem: Problem, q: np.ndarray, model: Model) -> np.ndarray | None:
+    """(nq,) joints at a limit whose descent pushes them out of it, or None.
+
+    Those are held still, and the direction is solved for the rest: a joint pressed
+    against its limit then no longer spoils the step of the others.
+    """
+    robot = problem.robot
+    if not robot.has_limits:
+        return None
+    g = model.g
+    at_low = (q <= robot.lower) & (g > 0)
+    at_high = (q >= robot.upper) & (g < 0)
+    blocked = at_low | at_high
+    return blocked if blocked.any() else None
+
+
 def _unit(v: np.ndarray) -> np.ndarray:
     n = float(np.linalg.norm(v))
     return v / n if n > 0 else v
@@ -98,7 +138,7 @@ def paper_step(
     max_cuts: int = 40,
 ) -> StepOutcome:
     """Eqs. 7-9: a step of fixed length alpha [rad] along the normalised direction."""
-    d, lam = direction.descent(model)
+    d, lam = direction.descent(model, blocked_joints(problem, ev.state.q, model))
     s = _unit(d)
     if direction.method == "momentum":
         v = s if direction.velocity is None else direction.beta * direction.velocity + s
@@ -106,13 +146,14 @@ def paper_step(
         dq = alpha * v
     else:
         dq = alpha * s
+    q = ev.state.q
     if not np.any(dq):
         return StepOutcome(False, ev, np.zeros_like(dq), lam, 0, 0)
     for cut in range(max_cuts + 1):
-        ok, end, _ = step_is_safe(problem, ev, dq)
+        trial = clamp_to_limits(problem, q, dq * 0.5**cut)
+        ok, end, _ = step_is_safe(problem, ev, trial)
         if ok:
-            return StepOutcome(True, end, dq, lam, cut, cut)
-        dq = 0.5 * dq
+            return StepOutcome(True, end, trial, lam, cut, cut)
     direction.reset()
     return StepOutcome(False, ev, np.zeros_like(dq), lam, max_cuts, max_cuts)
 
@@ -125,8 +166,12 @@ def safeguarded_step(
     max_step: float,
     max_cuts: int = 40,
 ) -> StepOutcome:
-    """Capped, backtracked step: accept the first halving that lowers u and is safe."""
-    d, lam = direction.descent(model)
+    """Capped, backtracked step: accept the first halving that lowers u and is safe.
+
+    Backtracking follows the projected path ``clip(q + t d) - q``: joints that would
+    leave their limits stop at them while the others go on.
+    """
+    d, lam = direction.descent(model, blocked_joints(problem, ev.state.q, model))
     if direction.method == "momentum" and direction.velocity is not None:
         d = direction.beta * direction.velocity + d
     elif direction.method == "gd":
@@ -136,16 +181,17 @@ def safeguarded_step(
         d = d * (max_step / peak)
     if not np.any(d):
         return StepOutcome(False, ev, np.zeros_like(d), lam, 0, 0)
+    q = ev.state.q
     safety_cuts = 0
     for cut in range(max_cuts + 1):
-        ok, end, _ = step_is_safe(problem, ev, d)
+        trial = clamp_to_limits(problem, q, d * 0.5**cut)
+        ok, end, _ = step_is_safe(problem, ev, trial)
         if ok and end.value < ev.value:
             if direction.method == "momentum":
-                direction.velocity = d
+                direction.velocity = trial
             direction.adapt(cut)
-            return StepOutcome(True, end, d, lam, cut, safety_cuts)
+            return StepOutcome(True, end, trial, lam, cut, safety_cuts)
         safety_cuts += not ok
-        d = 0.5 * d
     direction.adapt(max_cuts)
     direction.reset()
     return StepOutcome(False, ev, np.zeros_like(d), lam, max_cuts, safety_cuts)
