@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -31,14 +32,14 @@ class Clearance:
     self_pairs: np.ndarray
     joints: np.ndarray
 
-    @property
+    @cached_property
     def links(self) -> np.ndarray:
         """(L,) each link's minimum clearance to any obstacle [m]; inf with none."""
         if self.pairs.shape[1] == 0:
             return np.full(self.pairs.shape[0], np.inf)
         return self.pairs.min(axis=1)
 
-    @property
+    @cached_property
     def minimum(self) -> float:
         """The smallest metric clearance over obstacles and self pairs [m]."""
         m = np.inf

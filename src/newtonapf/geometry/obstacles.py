@@ -8,6 +8,7 @@ import numpy as np
 
 from newtonapf.errors import InputError
 from newtonapf.geometry.contacts import Contacts
+from newtonapf.geometry.segments import project_points_on_segments
 
 
 class ObstacleSet(ABC):
@@ -78,10 +79,7 @@ class Spheres(ObstacleSet):
     def _axis(self, seg_a, seg_b, radii):
         # Squared axis distances from scalar products only, (L, M), with no (L, M, d)
         # temporaries: |c - a - t ab|^2 = |c - a|^2 - 2 t (c - a).ab + t^2 |ab|^2.
-        ab = seg_b - seg_a
-        den = np.maximum(np.einsum("ld,ld->l", ab, ab), 1e-24)[:, None]
-        ac_ab = self.centers @ ab.T - np.einsum("ld,ld->l", seg_a, ab)[None, :]  # (M, L)
-        t = np.clip(ac_ab.T / den, 0.0, 1.0)
+        t, ab, den, ac_ab = project_points_on_segments(seg_a, seg_b, self.centers)
         cc = np.einsum("md,md->m", self.centers, self.centers)
         aa = np.einsum("ld,ld->l", seg_a, seg_a)
         s2 = (cc[None, :] + aa[:, None]) - 2.0 * (seg_a @ self.centers.T)

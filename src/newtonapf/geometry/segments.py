@@ -16,6 +16,32 @@ _TINY = 1e-30
 """Squared length [m^2] below which a segment is a point."""
 
 
+def project_points_on_segments(
+    a: np.ndarray, b: np.ndarray, c: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Where every point projects onto every segment, from scalar products only.
+
+    No (L, M, d) temporary is formed, so this is the hot path of point obstacles.
+
+    Args:
+        a: (L, d) segment starts [m].
+        b: (L, d) segment ends [m].
+        c: (M, d) points [m].
+
+    Returns:
+        t: (L, M) parameter in [0, 1] of the closest point, ``p = a + t (b - a)``.
+        ab: (L, d) segment vectors ``b - a`` [m].
+        den: (L, 1) squared segment lengths [m^2] (floored for zero-length segments).
+        ac_ab: (M, L) ``(c - a) . ab`` [m^2].
+    """
+    ab = b - a
+    den = np.maximum(np.einsum("ld,ld->l", ab, ab), _TINY)[:, None]
+    ac_ab = c @ ab.T - np.einsum("ld,ld->l", a, ab)[None, :]
+    # A zero-length segment is a point: t = 0 there.
+    t = np.clip(ac_ab.T / den, 0.0, 1.0)
+    return t, ab, den, ac_ab
+
+
 def closest_on_segments_to_points(
     a: np.ndarray, b: np.ndarray, c: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -30,14 +56,8 @@ def closest_on_segments_to_points(
         t: (L, M) parameter in [0, 1] of the closest point, ``p = a + t (b - a)``.
         p: (L, M, d) closest points on the segments [m].
     """
-    ab = b - a
-    den = np.einsum("ld,ld->l", ab, ab)
-    ac = c[None, :, :] - a[:, None, :]
-    num = np.einsum("lmd,ld->lm", ac, ab)
-    # A zero-length segment is a point: t = 0 there.
-    t = np.clip(num / np.maximum(den, _TINY)[:, None], 0.0, 1.0)
-    p = a[:, None, :] + t[:, :, None] * ab[:, None, :]
-    return t, p
+    t, ab, _, _ = project_points_on_segments(a, b, c)
+    return t, a[:, None, :] + t[:, :, None] * ab[:, None, :]
 
 
 def closest_between_segments(

@@ -31,7 +31,7 @@ def _time_to_contact(c: Clearance, bound: np.ndarray, pairs: np.ndarray) -> floa
     return tau
 
 
-def joint_fraction(margins: np.ndarray, lower: np.ndarray, upper: np.ndarray, q, dq) -> float:
+def joint_fraction(lower: np.ndarray, upper: np.ndarray, q: np.ndarray, dq: np.ndarray) -> float:
     """Largest ``t`` in [0, 1] keeping ``q + t dq`` inside the joint limits (exact)."""
     t = 1.0
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -60,7 +60,7 @@ def step_is_safe(
     """
     q0 = start.state.q
     robot = problem.robot
-    if joint_fraction(start.clearance.joints, robot.lower, robot.upper, q0, dq) < 1.0:
+    if robot.has_limits and joint_fraction(robot.lower, robot.upper, q0, dq) < 1.0:
         return False, None, 0
     pairs = problem.world.pairs
     t, c, evals = 0.0, start.clearance, 0
