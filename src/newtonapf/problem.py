@@ -13,7 +13,9 @@ from newtonapf.fields.attraction import PositionAttraction
 from newtonapf.fields.field import Field
 from newtonapf.fields.joint_limits import JointLimitRepulsion
 from newtonapf.geometry.proximity import Proximity, World
+from newtonapf.kernels import compile_problem
 from newtonapf.kinematics.base import Robot, RobotState
+from newtonapf.validation import check_problem
 
 
 @dataclass(frozen=True)
@@ -115,6 +117,8 @@ class Problem:
         self._self_reach = max(max((f.self_reach for f in self.fields), default=0.0),
                                self.self_rho0 * (1 + margin) + margin)
         self._has_limits = robot.has_limits
+        check_problem(self)
+        self._kernel = compile_problem(self)
 
     @property
     def nq(self) -> int:
@@ -129,6 +133,8 @@ class Problem:
             value: Sum the fields' potentials; without it ``value`` is 0 where safe (the
                 continuous collision check needs only clearances).
         """
+        if self._kernel is not None:
+            return self._kernel.evaluate(q, value)
         state = self.robot.state(q)
         prox = self.world.proximity(state, self._reach, self._self_reach)
         clearance = Clearance(
@@ -167,6 +173,8 @@ class Problem:
             ev: The evaluation at the configuration.
             hessian: Build H too; gradient methods need only g.
         """
+        if self._kernel is not None:
+            return self._kernel.model(ev, hessian)
         full = self.full_hessian and hessian
         terms = [t for f in self.fields if (t := f.terms(ev.state, ev.prox, full)) is not None]
         return assemble(terms, self.nq, full, n_goal=len(self.goal_fields), hessian=hessian)
