@@ -28,11 +28,15 @@ class Clearance:
             bound for pairs the broad phase found far apart).
         joints: (nq,) distance of each joint to its nearer limit [rad]; (0,) for a
             robot without limits.
+        joint_rho0: The joint-limit barrier's pole distance [rad] when the problem has a
+            joint-limit field: a joint at or within it is unsafe (the barrier is
+            infinite there). None without one: a joint may then rest on its limit.
     """
 
     pairs: np.ndarray
     self_pairs: np.ndarray
     joints: np.ndarray
+    joint_rho0: float | None = None
 
     @cached_property
     def links(self) -> np.ndarray:
@@ -54,7 +58,12 @@ class Clearance:
     @property
     def safe(self) -> bool:
         """No pair is at or inside its forbidden zone and no joint outside its limits."""
-        joints_ok = self.joints.size == 0 or bool(self.joints.min() >= 0.0)
+        if self.joints.size == 0:
+            joints_ok = True
+        elif self.joint_rho0 is None:
+            joints_ok = bool(self.joints.min() >= 0.0)
+        else:
+            joints_ok = bool(self.joints.min() > self.joint_rho0)
         return self.minimum > 0.0 and joints_ok
 
 
@@ -117,6 +126,8 @@ class Problem:
         self._self_reach = max(max((f.self_reach for f in self.fields), default=0.0),
                                self.self_rho0 * (1 + margin) + margin)
         self._has_limits = robot.has_limits
+        limit_poles = [f.barrier.rho0 for f in self.fields if isinstance(f, JointLimitRepulsion)]
+        self.joint_rho0: float | None = max(limit_poles) if limit_poles else None
         check_problem(self)
         self._kernel = compile_problem(self)
 
@@ -141,6 +152,7 @@ class Problem:
             prox.obstacle_rho - self.rho0,
             prox.self_rho - self.self_rho0,
             self.joint_margins(state.q),
+            self.joint_rho0,
         )
         if not clearance.safe:
             u = np.inf

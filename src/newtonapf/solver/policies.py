@@ -1,4 +1,4 @@
-"""Search directions and the two step policies.
+"""The two step policies of the planner, and what they share with the controller.
 
 - ``paper``: the normalised fixed step of eqs. 7-9, ``q <- q - alpha s`` with ``|s| = 1``.
   The step is accepted whether or not the potential decreases, as in the paper; it is
@@ -6,39 +6,44 @@
   cross a forbidden zone.
 - ``safeguarded``: the unnormalised step, capped at ``max_step`` per joint, then halved
   until the potential decreases and the continuous check passes. Newton's damping
-  adapts as in Levenberg-Marquardt: a step that had to be halved multiplies an extra
-  damping ``boost * scale`` by 4 for the next iteration (from 1e-4), a full step
-  divides it by 4 (to 0 below 1e-8). Where Newton's model is good, the step stays pure
-  Newton; near singular configurations, where the undamped step points along the
-  singular direction and gets cut again and again, it turns towards the gradient.
+  adapts as in Levenberg-Marquardt (see :class:`~newtonapf.solver.directions.NewtonDirection`):
+  where Newton's model is good, the step stays pure Newton; near singular
+  configurations, where the undamped step points along the singular direction and gets
+  cut again and again, it turns towards the gradient.
+
+A policy sees the method only through the :class:`~newtonapf.solver.directions.Direction`
+interface, never by its name.
 """
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
 
 from newtonapf.assembly import Model
 from newtonapf.problem import Evaluation, Problem
-from newtonapf.solver.newton import Damping, newton_step
+from newtonapf.solver.directions import METHODS, Direction
 from newtonapf.solver.safety import step_is_safe
 
-METHODS = ("newton", "gd", "momentum")
+__all__ = ["METHODS", "POLICIES", "PaperStep", "SafeguardedStep", "StepOutcome", "StepPolicy"]
+
 POLICIES = ("safeguarded", "paper")
 
 
-@dataclass
+@dataclass(frozen=True)
 class StepOutcome:
-    """What one policy step did.
+    """What one step did.
 
     Attributes:
         accepted: Whether a step was taken.
         end: Evaluation at the new configuration (the old one when not accepted).
         dq: (nq,) the step taken [rad] (zeros when not accepted).
         damping: Newton's lambda (0 for gradient methods).
-        cuts: Halvings of the step made for safety (paper) or decrease (safeguarded).
+        cuts: Halvings of the step, for safety or for decrease.
         safety_cuts: Halvings made because the step would have crossed a forbidden zone.
+        model: The local model the step was computed from.
     """
 
     accepted: bool
@@ -47,60 +52,16 @@ class StepOutcome:
     damping: float
     cuts: int
     safety_cuts: int
-
-
-class Direction:
-    """Search direction of one method, with its memory (momentum).
-
-    Args:
-        method: ``newton``, ``gd`` or ``momentum``.
-        damping: Newton's damping rule.
-        beta: Momentum coefficient in [0, 1).
-    """
-
-    def __init__(self, method: str, damping: Damping, beta: float) -> None:
-        self.method = method
-        self.damping = damping
-        self.beta = beta
-        self.velocity: np.ndarray | None = None
-        self.boost = 0.0
-
-    def descent(self, model: Model, blocked: np.ndarray | None = None) -> tuple[np.ndarray, float]:
-        """(direction, lambda): the raw descent direction (``q + d`` lowers u).
-
-        Args:
-            model: The local model.
-            blocked: (nq,) joints held at a limit; the direction is solved for the
-                others only (projected Newton), and is 0 along these.
-        """
-        if blocked is not None and blocked.any():
-            free = ~blocked
-            d = np.zeros(model.g.shape[0])
-            sub = model.restricted(free)
-            d[free], lam = self.descent(sub)
-            return d, lam
-        if self.method == "newton":
-            step = newton_step(model, self.damping, self.boost * model.scale)
-            return step.dq, step.damping
-        return -model.g, 0.0
-
-    def adapt(self, halvings: int) -> None:
-        """Levenberg-Marquardt update of the extra damping after a safeguarded step."""
-        if halvings > 0:
-            self.boost = max(4.0 * self.boost, 1e-4)
-        else:
-            self.boost = self.boost / 4.0 if self.boost > 1e-8 else 0.0
-
-    def reset(self) -> None:
-        """Forget the momentum."""
-        self.velocity = None
+    model: Model
 
 
 def clamp_to_limits(problem: Problem, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     """The step with its end point clipped into the joint limits (the hard clamp).
 
     The clipped step is still a straight joint path, so the continuous check applies
-    to it unchanged.
+    to it unchanged. With a joint-limit field, a clipped end lies on the barrier's pole
+    only when its rho0 is 0; the check refuses that end (the pole is a forbidden zone),
+    so the step is halved instead of evaluated there.
     """
     robot = problem.robot
     if not robot.has_limits:
@@ -118,80 +79,106 @@ def blocked_joints(problem: Problem, q: np.ndarray, model: Model) -> np.ndarray 
     if not robot.has_limits:
         return None
     g = model.g
-    at_low = (q <= robot.lower) & (g > 0)
-    at_high = (q >= robot.upper) & (g < 0)
-    blocked = at_low | at_high
+    blocked = ((q <= robot.lower) & (g > 0)) | ((q >= robot.upper) & (g < 0))
     return blocked if blocked.any() else None
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    n = float(np.linalg.norm(v))
-    return v / n if n > 0 else v
+class StepPolicy(ABC):
+    """How far to go along a direction, and what to do when the way is not clear.
+
+    Attributes:
+        name: The policy's name, one of :data:`POLICIES`.
+        refused: The run's stop reason when no step can be taken.
+        min_step: Step norm [rad] below which a step counts as vanished (0: never).
+    """
+
+    name: str
+    refused: str
+    min_step: float = 0.0
+
+    @abstractmethod
+    def step(
+        self, problem: Problem, ev: Evaluation, model: Model, direction: Direction
+    ) -> StepOutcome:
+        """One step from ``ev`` along ``direction`` on ``model``."""
 
 
-def paper_step(
-    problem: Problem,
-    ev: Evaluation,
-    model: Model,
-    direction: Direction,
-    alpha: float,
-    max_cuts: int = 40,
-) -> StepOutcome:
-    """Eqs. 7-9: a step of fixed length alpha [rad] along the normalised direction."""
-    d, lam = direction.descent(model, blocked_joints(problem, ev.state.q, model))
-    s = _unit(d)
-    if direction.method == "momentum":
-        v = s if direction.velocity is None else direction.beta * direction.velocity + s
-        direction.velocity = v
-        dq = alpha * v
-    else:
-        dq = alpha * s
-    q = ev.state.q
-    if not np.any(dq):
-        return StepOutcome(False, ev, np.zeros_like(dq), lam, 0, 0)
-    for cut in range(max_cuts + 1):
-        trial = clamp_to_limits(problem, q, dq * 0.5**cut)
-        ok, end, _ = step_is_safe(problem, ev, trial)
-        if ok:
-            return StepOutcome(True, end, trial, lam, cut, cut)
-    direction.reset()
-    return StepOutcome(False, ev, np.zeros_like(dq), lam, max_cuts, max_cuts)
+class PaperStep(StepPolicy):
+    """Eqs. 7-9: a step of fixed length alpha [rad] along the normalised direction.
+
+    Args:
+        alpha: Step length [rad].
+        max_cuts: Safety halvings before the step is refused.
+    """
+
+    name = "paper"
+    refused = "blocked"
+
+    def __init__(self, alpha: float, max_cuts: int = 40) -> None:
+        self.alpha = alpha
+        self.max_cuts = max_cuts
+
+    def step(
+        self, problem: Problem, ev: Evaluation, model: Model, direction: Direction
+    ) -> StepOutcome:
+        """See :meth:`StepPolicy.step`."""
+        q = ev.state.q
+        d, lam = direction.descent(model, blocked_joints(problem, q, model))
+        dq = self.alpha * direction.normalised(d)
+        if not np.any(dq):
+            return StepOutcome(False, ev, np.zeros_like(dq), lam, 0, 0, model)
+        for cut in range(self.max_cuts + 1):
+            trial = clamp_to_limits(problem, q, dq * 0.5**cut)
+            ok, end, _ = step_is_safe(problem, ev, trial)
+            if ok:
+                return StepOutcome(True, end, trial, lam, cut, cut, model)
+        direction.failed()
+        return StepOutcome(
+            False, ev, np.zeros_like(dq), lam, self.max_cuts, self.max_cuts, model
+        )
 
 
-def safeguarded_step(
-    problem: Problem,
-    ev: Evaluation,
-    model: Model,
-    direction: Direction,
-    max_step: float,
-    max_cuts: int = 40,
-) -> StepOutcome:
+class SafeguardedStep(StepPolicy):
     """Capped, backtracked step: accept the first halving that lowers u and is safe.
 
     Backtracking follows the projected path ``clip(q + t d) - q``: joints that would
     leave their limits stop at them while the others go on.
+
+    Args:
+        max_step: Largest joint move of one step [rad].
+        min_step: Step norm [rad] below which the step has vanished.
+        max_cuts: Halvings before the step is refused.
     """
-    d, lam = direction.descent(model, blocked_joints(problem, ev.state.q, model))
-    if direction.method == "momentum" and direction.velocity is not None:
-        d = direction.beta * direction.velocity + d
-    elif direction.method == "gd":
-        d = d * (max_step / max(float(np.max(np.abs(d))), 1e-300))
-    peak = float(np.max(np.abs(d))) if d.size else 0.0
-    if peak > max_step:
-        d = d * (max_step / peak)
-    if not np.any(d):
-        return StepOutcome(False, ev, np.zeros_like(d), lam, 0, 0)
-    q = ev.state.q
-    safety_cuts = 0
-    for cut in range(max_cuts + 1):
-        trial = clamp_to_limits(problem, q, d * 0.5**cut)
-        ok, end, _ = step_is_safe(problem, ev, trial)
-        if ok and end.value < ev.value:
-            if direction.method == "momentum":
-                direction.velocity = trial
-            direction.adapt(cut)
-            return StepOutcome(True, end, trial, lam, cut, safety_cuts)
-        safety_cuts += not ok
-    direction.adapt(max_cuts)
-    direction.reset()
-    return StepOutcome(False, ev, np.zeros_like(d), lam, max_cuts, safety_cuts)
+
+    name = "safeguarded"
+    refused = "stagnation"
+
+    def __init__(self, max_step: float, min_step: float = 1e-12, max_cuts: int = 40) -> None:
+        self.max_step = max_step
+        self.min_step = min_step
+        self.max_cuts = max_cuts
+
+    def step(
+        self, problem: Problem, ev: Evaluation, model: Model, direction: Direction
+    ) -> StepOutcome:
+        """See :meth:`StepPolicy.step`."""
+        q = ev.state.q
+        d, lam = direction.descent(model, blocked_joints(problem, q, model))
+        d = direction.scaled(d, self.max_step)
+        peak = float(np.max(np.abs(d))) if d.size else 0.0
+        if peak > self.max_step:
+            d = d * (self.max_step / peak)
+        if not np.any(d):
+            return StepOutcome(False, ev, np.zeros_like(d), lam, 0, 0, model)
+        safety_cuts = 0
+        for cut in range(self.max_cuts + 1):
+            trial = clamp_to_limits(problem, q, d * 0.5**cut)
+            ok, end, _ = step_is_safe(problem, ev, trial)
+            if ok and end.value < ev.value:
+                direction.accepted(trial, cut)
+                return StepOutcome(True, end, trial, lam, cut, safety_cuts, model)
+            safety_cuts += not ok
+        direction.failed()
+        return StepOutcome(
+            False, ev, np.zeros_like(d), lam, self.max_cuts, safety_cuts, model
+        )

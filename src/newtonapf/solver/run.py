@@ -9,15 +9,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from newtonapf.errors import InputError, UnknownNameError
-from newtonapf.problem import Problem
+from newtonapf.problem import Evaluation, Problem
+from newtonapf.solver.directions import METHODS, make_direction
 from newtonapf.solver.newton import Damping
-from newtonapf.solver.policies import (
-    METHODS,
-    POLICIES,
-    Direction,
-    paper_step,
-    safeguarded_step,
-)
+from newtonapf.solver.policies import POLICIES, PaperStep, SafeguardedStep, StepPolicy
+from newtonapf.solver.recorder import Recorder
+from newtonapf.solver.stepper import NumericalError, Stepper
 
 
 @dataclass(frozen=True)
@@ -76,6 +73,12 @@ class SolverSettings:
                 name = {"tolerance": "goal.tolerance",
                         "orientation_tolerance": "goal.orientation_tolerance"}.get(key)
                 raise InputError(name or f"solver.{key}", f"must be a finite number > 0, got {v}")
+        for key in ("alpha", "max_step"):
+            # A joint step beyond half a turn has no physical meaning.
+            if getattr(self, key) > np.pi:
+                raise InputError(
+                    f"solver.{key}", f"must be at most pi [rad], got {getattr(self, key)}"
+                )
         if isinstance(self.beta, bool) or not (0.0 <= self.beta < 1.0):
             raise InputError("solver.beta", f"must be in [0, 1), got {self.beta}")
         for key in ("max_iterations", "stall_window"):
@@ -103,7 +106,8 @@ class PlanResult:
 
     Attributes:
         converged: The end effector reached the goal tolerance.
-        reason: ``goal`` | ``settled`` | ``stagnation`` | ``blocked`` | ``max_iterations``.
+        reason: ``goal`` | ``settled`` | ``stagnation`` | ``blocked`` | ``max_iterations``
+            | ``interrupted`` (KeyboardInterrupt) | ``numerical_error``.
         iterations: Steps taken.
         q: (T + 1, nq) configurations [rad].
         p_ee: (T + 1, d) end-effector positions [m].
@@ -116,6 +120,7 @@ class PlanResult:
             (zeros without an orientation goal).
         step_norm: (T + 1,) norm of the step that led to each iterate [rad] (0 first).
         damping: (T + 1,) Newton lambda used for each step (0 first and for gradients).
+        cuts: (T + 1,) halvings of each step, for safety or for decrease (0 first).
         safety_cuts: Step halvings forced by the continuous collision check.
         goal_iteration: First iteration within the tolerance, or -1.
         seconds_per_iteration: Mean wall time of one loop iteration, start-up excluded [s].
@@ -134,6 +139,7 @@ class PlanResult:
     orientation_error: np.ndarray
     step_norm: np.ndarray
     damping: np.ndarray
+    cuts: np.ndarray
     safety_cuts: int
     goal_iteration: int
     seconds_per_iteration: float
@@ -152,7 +158,69 @@ class PlanResult:
         return self.iterations - self.goal_iteration
 
 
-Progress = Callable[[int, float], None]
+@dataclass(frozen=True)
+class ProgressReport:
+    """How a run is going, for a progress display.
+
+    Attributes:
+        iteration: Steps taken so far.
+        error: Position error of the goal frame [m].
+        clearance: Smallest clearance ``rho - rho0`` at the current iterate [m].
+        seconds_per_iteration: Mean wall time of one iteration so far [s].
+        active_pairs: Obstacle and self pairs with closest points at the current iterate.
+        elapsed: Wall time since the first iteration began [s].
+    """
+
+    iteration: int
+    error: float
+    clearance: float
+    seconds_per_iteration: float
+    active_pairs: int
+    elapsed: float
+
+
+Progress = Callable[[ProgressReport], None]
+
+PROGRESS_PERIOD = 0.1
+"""Seconds of wall time between two progress reports."""
+
+
+def make_policy(settings: SolverSettings) -> StepPolicy:
+    """The step policy that ``settings`` names."""
+    if settings.step == "paper":
+        return PaperStep(settings.alpha)
+    return SafeguardedStep(settings.max_step, settings.min_step)
+
+
+def make_stepper(problem: Problem, settings: SolverSettings) -> Stepper:
+    """The direction and policy of ``settings`` on ``problem``, ready to step."""
+    direction = make_direction(
+        settings.method, settings.damping or default_damping(settings.step), settings.beta
+    )
+    return Stepper(problem, direction, make_policy(settings))
+
+
+class _Stall:
+    """Stagnation by the stall window: the lowest potential, sampled every window."""
+
+    def __init__(self, value: float, window: int, tol: float) -> None:
+        self.best = self.mark = value
+        self.mark_at = 0
+        self.window = window
+        self.tol = tol
+
+    def stalled(self, it: int, value: float) -> bool:
+        """Whether, over the last window, the lowest potential dropped by under ``tol``."""
+        self.best = min(self.best, value)
+        if it - self.mark_at < self.window:
+            return False
+        stalled = self.best > self.mark - self.tol * max(abs(self.mark), 1e-12)
+        self.mark, self.mark_at = self.best, it
+        return stalled
+
+
+def _active_pairs(ev: Evaluation) -> int:
+    return len(ev.prox.obstacle) + len(ev.prox.self_contacts)
 
 
 def solve(
@@ -163,11 +231,16 @@ def solve(
 ) -> PlanResult:
     """Minimise the potential from ``q0`` with the chosen method and step policy.
 
+    A KeyboardInterrupt while solving ends the run cleanly with ``reason =
+    "interrupted"``, and a numerical failure with ``reason = "numerical_error"``; both
+    keep every iterate so far.
+
     Args:
         problem: The problem.
         q0: (nq,) start configuration [rad]; must be clear of every forbidden zone.
         settings: Solver settings; defaults when None.
-        progress: Optional callback ``(iteration, error [m])`` called every 500 steps.
+        progress: Optional callback, given a :class:`ProgressReport` after the first
+            iteration, then at most every :data:`PROGRESS_PERIOD` seconds, and at the end.
 
     Returns:
         The recorded run. It never contains a NaN and never a configuration inside a
@@ -178,87 +251,67 @@ def solve(
     """
     s = settings or SolverSettings()
     ev = problem.check_start(q0)
-    goal = problem.attraction.goal
-    direction = Direction(s.method, s.damping or default_damping(s.step), s.beta)
-    rec: dict[str, list] = {
-        k: [] for k in ("q", "p", "u", "cl", "cll", "cs", "jm", "ang", "dq", "lam")
-    }
+    stepper = make_stepper(problem, s)
+    rec = Recorder()
 
-    def at_goal(ev) -> tuple[float, bool]:
+    def at_goal(ev: Evaluation) -> tuple[float, float, bool]:
         pos, ang = problem.goal_error(ev.state)
-        rec["ang"].append(ang)
-        return pos, pos < s.tolerance and ang < s.orientation_tolerance
+        return pos, ang, pos < s.tolerance and ang < s.orientation_tolerance
 
-    def record(ev, dq_norm, lam):
-        c = ev.clearance
-        rec["q"].append(np.array(ev.state.q))
-        rec["p"].append(np.array(ev.state.p_world_ee))
-        rec["u"].append(ev.value)
-        rec["cl"].append(c.links)
-        rec["cll"].append(c.pairs[-1].copy())
-        rec["cs"].append(float(c.self_pairs.min()) if c.self_pairs.size else np.inf)
-        rec["jm"].append(float(c.joints.min()) if c.joints.size else np.inf)
-        rec["dq"].append(dq_norm)
-        rec["lam"].append(lam)
-
-    record(ev, 0.0, 0.0)
-    error, reached = at_goal(ev)
+    error, angle, reached = at_goal(ev)
+    rec.record(ev, angle)
     goal_iteration = 0 if reached else -1
     reason = "goal" if goal_iteration == 0 and s.stop_at_goal else "max_iterations"
-    # Stagnation: the lowest potential, sampled every stall_window iterations.
-    best = mark = ev.value
-    mark_at, safety_cuts, it = 0, 0, 0
-    start = time.perf_counter()
-    while reason == "max_iterations" and it < s.max_iterations:
-        model = problem.model(ev, hessian=s.method == "newton")
-        if s.step == "paper":
-            out = paper_step(problem, ev, model, direction, s.alpha)
-        else:
-            out = safeguarded_step(problem, ev, model, direction, s.max_step)
-        safety_cuts += out.safety_cuts
-        if not out.accepted:
-            reason = "stagnation" if s.step == "safeguarded" else "blocked"
-            if not np.any(model.g):
-                reason = "stagnation"
-            break
-        it += 1
-        ev = out.end
-        norm = float(np.linalg.norm(out.dq))
-        record(ev, norm, out.damping)
-        error, reached = at_goal(ev)
-        if reached and goal_iteration < 0:
-            goal_iteration = it
-        if progress is not None and it % 500 == 0:
-            progress(it, error)
-        if goal_iteration >= 0 and s.stop_at_goal:
-            reason = "goal"
-        elif goal_iteration >= 0 and norm < s.settle_step:
-            reason = "settled"
-        elif s.step == "safeguarded" and norm < s.min_step:
-            reason = "stagnation"
-        else:
-            best = min(best, ev.value)
-            if it - mark_at >= s.stall_window:
-                if best > mark - s.stall_tol * max(abs(mark), 1e-12):
+    stall = _Stall(ev.value, s.stall_window, s.stall_tol)
+    safety_cuts, it = 0, 0
+    start = last_report = time.perf_counter()
+
+    def report(now: float) -> None:
+        if progress is not None:
+            progress(ProgressReport(
+                it, error, ev.clearance.minimum, (now - start) / max(it, 1),
+                _active_pairs(ev), now - start,
+            ))
+
+    try:
+        with np.errstate(all="ignore"):
+            while reason == "max_iterations" and it < s.max_iterations:
+                out = stepper.step(ev)
+                safety_cuts += out.safety_cuts
+                if not out.accepted:
+                    reason = "stagnation" if not np.any(out.model.g) else stepper.policy.refused
+                    break
+                it += 1
+                ev = out.end
+                norm = float(np.linalg.norm(out.dq))
+                error, angle, reached = at_goal(ev)
+                rec.record(ev, angle, norm, out.damping, out.cuts)
+                if reached and goal_iteration < 0:
+                    goal_iteration = it
+                if progress is not None:
+                    now = time.perf_counter()
+                    if it == 1 or now - last_report >= PROGRESS_PERIOD:
+                        report(now)
+                        last_report = now
+                if goal_iteration >= 0 and s.stop_at_goal:
+                    reason = "goal"
+                elif goal_iteration >= 0 and norm < s.settle_step:
+                    reason = "settled"
+                elif norm < stepper.policy.min_step or stall.stalled(it, ev.value):
                     reason = "stagnation"
-                mark, mark_at = best, it
+    except KeyboardInterrupt:
+        reason = "interrupted"
+    except NumericalError:
+        reason = "numerical_error"
     elapsed = time.perf_counter() - start
+    report(time.perf_counter())
     return PlanResult(
         converged=goal_iteration >= 0 and reached,
         reason=reason,
-        iterations=it,
-        q=np.array(rec["q"]),
-        p_ee=np.array(rec["p"]),
-        potential=np.array(rec["u"]),
-        clearance_links=np.array(rec["cl"]),
-        clearance_last_link=np.array(rec["cll"]),
-        clearance_self=np.array(rec["cs"]),
-        joint_margin=np.array(rec["jm"]),
-        orientation_error=np.array(rec["ang"]),
-        step_norm=np.array(rec["dq"]),
-        damping=np.array(rec["lam"]),
+        iterations=len(rec) - 1,
+        **rec.arrays(),
         safety_cuts=safety_cuts,
         goal_iteration=goal_iteration,
-        seconds_per_iteration=elapsed / it if it else 0.0,
-        goal=np.array(goal),
+        seconds_per_iteration=elapsed / (len(rec) - 1) if len(rec) > 1 else 0.0,
+        goal=np.array(problem.attraction.goal),
     )
