@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from newtonapf.errors import InputError
 from newtonapf.geometry.contacts import Contacts
 from newtonapf.geometry.obstacles import ObstacleSet
 from newtonapf.geometry.segments import closest_between_segments
@@ -51,6 +52,70 @@ class World:
         self.pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
         self._pi, self._pj = self.pairs[:, 0].copy(), self.pairs[:, 1].copy()
         self._bound_sum: np.ndarray | None = None
+        self.obstacle_velocities = np.zeros((self.n_obstacles, robot.dim))
+        """(M, d) each obstacle's velocity [m/s], for the motion-aware step check."""
+        self.version = 0
+        """Incremented by every :meth:`update`, so cached copies of the obstacles can resync."""
+
+    def obstacle_positions(self) -> np.ndarray:
+        """(M, d) every obstacle's reference point [m] (see :meth:`ObstacleSet.positions`).
+
+        A group that cannot move (half-spaces) gives NaN rows.
+        """
+        rows = []
+        for group in self.obstacles:
+            if group.movable:
+                rows.append(np.asarray(group.positions(), dtype=float))
+            else:
+                rows.append(np.full((group.count, self.robot.dim), np.nan))
+        return np.concatenate(rows) if rows else np.zeros((0, self.robot.dim))
+
+    def update(
+        self, positions: np.ndarray | None = None, velocities: np.ndarray | None = None
+    ) -> None:
+        """Move the obstacles in place between ticks, without rebuilding the world.
+
+        Args:
+            positions: (M, d) new reference points [m]; rows of groups that cannot move
+                (NaN rows from :meth:`obstacle_positions`) must stay NaN or unchanged.
+            velocities: (M, d) their velocities [m/s], read by the controller's step check;
+                rows of fixed groups must be 0.
+
+        Raises:
+            InputError: On a wrong shape, a non-finite value, or a fixed obstacle asked to move.
+        """
+        m, dim = self.n_obstacles, self.robot.dim
+        if velocities is not None:
+            v = np.asarray(velocities, dtype=float)
+            if v.shape != (m, dim) or not np.all(np.isfinite(v)):
+                raise InputError("velocities", f"must be ({m}, {dim}) finite numbers [m/s]")
+            fixed = self._fixed_rows()
+            if np.any(v[fixed] != 0.0):
+                raise InputError("velocities", "a half-space cannot move")
+            self.obstacle_velocities = v.copy()
+        self.version += 1
+        if positions is None:
+            return
+        p = np.asarray(positions, dtype=float)
+        if p.shape != (m, dim):
+            raise InputError("positions", f"must be ({m}, {dim}) numbers [m]")
+        offset = 0
+        for group in self.obstacles:
+            rows = p[offset:offset + group.count]
+            offset += group.count
+            if not group.movable:
+                if np.all(np.isnan(rows)):
+                    continue
+                raise InputError("positions", "a half-space cannot move")
+            if not np.all(np.isfinite(rows)):
+                raise InputError("positions", "must be finite numbers [m]")
+            group.set_positions(rows)
+
+    def _fixed_rows(self) -> np.ndarray:
+        """(M,) which obstacles belong to groups that cannot move."""
+        return np.concatenate(
+            [np.full(g.count, not g.movable) for g in self.obstacles]
+        ) if self.obstacles else np.zeros(0, dtype=bool)
 
     def proximity(self, state: RobotState, reach: float, self_reach: float) -> Proximity:
         """Distances at ``state``; closest points only for pairs within reach.

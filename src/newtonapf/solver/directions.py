@@ -74,6 +74,10 @@ class Direction(ABC):
 
         The policy caps it at ``max_step`` per joint afterwards.
         """
+        return self.with_memory(d)
+
+    def with_memory(self, d: np.ndarray) -> np.ndarray:
+        """The raw direction combined with the memory (momentum's ``beta v + d``)."""
         return d
 
     # A memoryless direction (gradient descent) keeps these no-op defaults.
@@ -163,8 +167,8 @@ class MomentumDirection(Direction):
         self.velocity = v
         return v
 
-    def scaled(self, d: np.ndarray, max_step: float) -> np.ndarray:
-        """See :meth:`Direction.scaled`: ``beta dq_prev + d``."""
+    def with_memory(self, d: np.ndarray) -> np.ndarray:
+        """See :meth:`Direction.with_memory`: ``beta dq_prev + d``."""
         return d if self.velocity is None else self.beta * self.velocity + d
 
     def accepted(self, dq: np.ndarray, halvings: int) -> None:

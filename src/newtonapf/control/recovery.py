@@ -1,0 +1,60 @@
+"""The recovery direction: how to leave a forbidden zone fastest.
+
+A control tick can start inside a forbidden zone when an obstacle moves into the arm
+faster than the arm can retreat. No potential is defined there, so the tick instead
+follows the gradient of the violated clearances: for a link/obstacle pair with unit
+normal n from the obstacle to the link's closest point p, ``d rho / dq = J_p^T n``; for
+a self pair, ``(J_a - J_b)^T n``; for a joint beyond its limit (or the joint-limit
+barrier's pole), the unit vector back inside. Each violated term is weighted by its
+depth plus a small floor, so the deepest violation dominates and none is ignored.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from newtonapf.problem import Evaluation, Problem
+
+_FLOOR = 1e-3
+"""Weight added to every violated term [m or rad], so that a pair just at its zone counts."""
+
+
+def recovery_direction(problem: Problem, ev: Evaluation) -> np.ndarray:
+    """(nq,) joint direction that increases the violated clearances fastest [rad per unit].
+
+    Args:
+        problem: The problem.
+        ev: An evaluation whose clearance is not safe.
+
+    Returns:
+        The depth-weighted sum of the violated clearances' joint gradients; zeros when
+        nothing is violated (or no gradient exists, e.g. a point exactly on a centre).
+    """
+    state = ev.state
+    d = np.zeros(problem.nq)
+    c = ev.prox.obstacle
+    if len(c):
+        depth = problem.rho0 - c.rho
+        bad = np.nonzero(depth >= 0.0)[0]
+        if bad.size:
+            jac = state.point_jacobians(c.link[bad], c.point[bad])
+            w = (depth[bad] + _FLOOR)[:, None] * c.normal[bad]
+            d += np.einsum("mkn,mk->n", jac, w)
+    s = ev.prox.self_contacts
+    if len(s):
+        depth = problem.self_rho0 - s.rho
+        bad = np.nonzero(depth >= 0.0)[0]
+        if bad.size:
+            jac = state.point_jacobians(s.link[bad], s.point[bad])
+            jac -= state.point_jacobians(s.other_link[bad], s.other_point[bad])
+            w = (depth[bad] + _FLOOR)[:, None] * s.normal[bad]
+            d += np.einsum("mkn,mk->n", jac, w)
+    robot = problem.robot
+    if robot.has_limits:
+        pole = problem.joint_rho0 or 0.0
+        q = state.q
+        low = (robot.lower + pole) - q
+        high = q - (robot.upper - pole)
+        d += np.where(low >= 0.0, low + _FLOOR, 0.0)
+        d -= np.where(high >= 0.0, high + _FLOOR, 0.0)
+    return d
