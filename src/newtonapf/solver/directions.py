@@ -84,8 +84,13 @@ class Direction(ABC):
     def accepted(self, dq: np.ndarray, halvings: int) -> None:  # noqa: B027
         """Remember a safeguarded step that was taken after ``halvings`` halvings."""
 
-    def failed(self) -> None:  # noqa: B027
-        """No step could be taken (every halving was refused): forget the memory."""
+    def failed(self) -> bool:
+        """No step could be taken (every halving was refused): forget the memory.
+
+        Returns:
+            Whether forgetting changed the next direction, so a retry may succeed.
+        """
+        return False
 
 
 class NewtonDirection(Direction):
@@ -118,9 +123,15 @@ class NewtonDirection(Direction):
         else:
             self.boost = self.boost / 4.0 if self.boost > 1e-8 else 0.0
 
-    def failed(self) -> None:
+    def failed(self) -> bool:
         """See :meth:`Direction.failed`: the boost grows as for a halved step."""
         self.accepted(np.zeros(0), 1)
+        return False
+
+
+def _to_peak(d: np.ndarray, max_step: float) -> np.ndarray:
+    """``d`` scaled so that its largest joint move is ``max_step`` [rad]."""
+    return d * (max_step / max(float(np.max(np.abs(d))), 1e-300))
 
 
 class GradientDirection(Direction):
@@ -137,15 +148,17 @@ class GradientDirection(Direction):
 
     def scaled(self, d: np.ndarray, max_step: float) -> np.ndarray:
         """See :meth:`Direction.scaled`."""
-        return d * (max_step / max(float(np.max(np.abs(d))), 1e-300))
+        return _to_peak(d, max_step)
 
 
 class MomentumDirection(Direction):
     """Gradient descent with momentum (heavy ball): ``v <- beta v + s``.
 
     Under the paper's policy s is the unit descent direction and the step is
-    ``alpha v``. Under the safeguarded policy s is ``-g`` and v is the previous step
-    actually taken, so the trial step is ``beta dq_prev - g``.
+    ``alpha v``. Under the safeguarded policy s is gradient descent's trial step (``-g``
+    scaled to a largest joint move of ``max_step``) and v is the previous step actually
+    taken, so the trial step is ``beta dq_prev + s``; at beta = 0 both policies give
+    gradient descent exactly. In control, s is ``-g`` itself.
 
     Args:
         beta: Momentum coefficient in [0, 1).
@@ -167,6 +180,10 @@ class MomentumDirection(Direction):
         self.velocity = v
         return v
 
+    def scaled(self, d: np.ndarray, max_step: float) -> np.ndarray:
+        """See :meth:`Direction.scaled`: ``beta dq_prev + s``, s as gradient descent's."""
+        return self.with_memory(_to_peak(d, max_step))
+
     def with_memory(self, d: np.ndarray) -> np.ndarray:
         """See :meth:`Direction.with_memory`: ``beta dq_prev + d``."""
         return d if self.velocity is None else self.beta * self.velocity + d
@@ -175,9 +192,11 @@ class MomentumDirection(Direction):
         """See :meth:`Direction.accepted`: the step taken is the new velocity."""
         self.velocity = dq
 
-    def failed(self) -> None:
-        """See :meth:`Direction.failed`."""
+    def failed(self) -> bool:
+        """See :meth:`Direction.failed`: without the velocity, the next try is plain descent."""
+        had = self.velocity is not None
         self.velocity = None
+        return had
 
 
 def make_direction(method: str, damping: Damping, beta: float) -> Direction:

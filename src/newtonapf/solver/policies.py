@@ -18,7 +18,7 @@ interface, never by its name.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -161,7 +161,22 @@ class SafeguardedStep(StepPolicy):
     def step(
         self, problem: Problem, ev: Evaluation, model: Model, direction: Direction
     ) -> StepOutcome:
-        """See :meth:`StepPolicy.step`."""
+        """See :meth:`StepPolicy.step`.
+
+        When no halving is accepted and the direction's memory was what spoiled it
+        (momentum pointing uphill), the memory is dropped and the step tried once more.
+        """
+        out = self._try(problem, ev, model, direction)
+        if not out.accepted and direction.failed():
+            retry = self._try(problem, ev, model, direction)
+            if retry.accepted:
+                return replace(retry, safety_cuts=out.safety_cuts + retry.safety_cuts)
+            direction.failed()
+        return out
+
+    def _try(
+        self, problem: Problem, ev: Evaluation, model: Model, direction: Direction
+    ) -> StepOutcome:
         q = ev.state.q
         d, lam = direction.descent(model, blocked_joints(problem, q, model))
         d = direction.scaled(d, self.max_step)
@@ -178,7 +193,6 @@ class SafeguardedStep(StepPolicy):
                 direction.accepted(trial, cut)
                 return StepOutcome(True, end, trial, lam, cut, safety_cuts, model)
             safety_cuts += not ok
-        direction.failed()
         return StepOutcome(
             False, ev, np.zeros_like(d), lam, self.max_cuts, safety_cuts, model
         )

@@ -279,7 +279,12 @@ def solve(
                 out = stepper.step(ev)
                 safety_cuts += out.safety_cuts
                 if not out.accepted:
-                    reason = "stagnation" if not np.any(out.model.g) else stepper.policy.refused
+                    if goal_iteration >= 0:
+                        reason = "settled"  # at the goal, and no step lowers u further
+                    elif not np.any(out.model.g):
+                        reason = "stagnation"
+                    else:
+                        reason = stepper.policy.refused
                     break
                 it += 1
                 ev = out.end
