@@ -7,7 +7,7 @@ link with its data, the joint limits, three equal-aspect 3-D views, every obstac
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -161,7 +161,7 @@ def test_clearance_has_one_line_per_link_with_its_data(iiwa_run):
     for i in range(robot.n_links):
         line = by_label[robot.link_name(i)]
         np.testing.assert_array_equal(line.get_ydata(), result.clearance_links[:, i])
-    self_line = by_label["Self-collision minimum (to ρ0 self)"]
+    self_line = next(ln for label, ln in by_label.items() if label.startswith("Self-collision"))
     assert self_line.get_linestyle() == "--"
     np.testing.assert_array_equal(self_line.get_ydata(), result.clearance_self)
     # Zero is on the axes and the top is clipped no lower than twice the influence band.
@@ -268,3 +268,68 @@ def test_half_space_patch_is_the_plane_clipped_to_the_view():
     sides = np.linalg.norm(np.diff(np.vstack((floor, floor[:1])), axis=0), axis=1)
     np.testing.assert_allclose(np.sort(sides), [2.0, 2.0, 4.0, 4.0])
     assert plotting._plane_in_box(np.array([0.0, 0.0, 1.0]), 5.0, lo, hi) is None
+
+
+def _brute_segment_distance(a0, a1, b0, b1, n: int = 401) -> float:
+    """Distance between two segments by dense sampling of both [m]."""
+    s = np.linspace(0.0, 1.0, n)[:, None]
+    pa, pb = a0 + s * (a1 - a0), b0 + s * (b1 - b0)
+    return float(np.min(np.linalg.norm(pa[:, None, :] - pb[None, :, :], axis=-1)))
+
+
+def test_self_collision_label_names_the_pair_that_sets_the_minimum(iiwa_run):
+    scene, result = iiwa_run
+    problem, robot = scene.problem, scene.problem.robot
+    k = int(np.argmin(result.clearance_self))
+    state = robot.state(result.q[k])
+    # Brute force over every checked pair: surface distance = axis distance - radii.
+    rho = [
+        _brute_segment_distance(state.seg_a[a], state.seg_b[a], state.seg_a[b], state.seg_b[b])
+        - robot.radii[a] - robot.radii[b]
+        for a, b in problem.world.pairs
+    ]
+    a, b = problem.world.pairs[int(np.argmin(rho))]
+    label = plotting.self_collision_label(problem, result)
+    assert f"{robot.link_name(a)} / {robot.link_name(b)} at iteration {k}" in label
+    assert f"{problem.world.pairs.shape[0]} link pairs" in label
+    assert "nearly constant" not in label or np.ptp(result.clearance_self) < 0.05 * np.mean(
+        result.clearance_self)
+
+
+def test_a_flat_self_collision_minimum_is_called_nearly_constant(iiwa_run):
+    scene, result = iiwa_run
+    flat = replace(result, clearance_self=np.full_like(result.clearance_self, 0.04))
+    assert "nearly constant" in plotting.self_collision_label(scene.problem, flat)
+    ramp = replace(
+        result, clearance_self=np.linspace(0.08, 0.02, len(result.clearance_self)))
+    assert "nearly constant" not in plotting.self_collision_label(scene.problem, ramp)
+
+
+def test_clipping_is_said_in_the_legend_not_over_the_curves(iiwa_run):
+    scene, result = iiwa_run
+    fig = plotting.clearance_figure(scene.problem, result, scene.name)
+    ax = fig.axes[0]
+    top = ax.get_ylim()[1]
+    assert np.nanmax(result.clearance_links[np.isfinite(result.clearance_links)]) > top
+    assert not any("clipped" in t.get_text() for t in ax.texts)
+    notes = [t.get_text() for t in ax.get_legend().get_texts() if "clipped" in t.get_text()]
+    assert notes == [f"y axis clipped at {top:.3g} m (largest value "
+                     f"{np.max(result.clearance_links[np.isfinite(result.clearance_links)]):.3g}"
+                     " m)"]
+
+
+def test_a_wall_seen_edge_on_is_drawn_as_its_trace():
+    # The iiwa_pose wall: the solid x >= 0.75 m, seen edge-on from the front (x-z).
+    wall = HalfSpaces([[-1.0, 0.0, 0.0]], [-0.75])
+    problem = _iiwa_problem([wall])
+    result = solve(problem, IIWA_Q0, SolverSettings(max_iterations=3))
+    fig = plotting.configurations_figure(problem, result, "wall")
+    front = next(ax for ax in fig.axes if ax.get_title() == "Front (x-z)")
+    traces = []
+    for line in front.get_lines():
+        x, y, z = (np.asarray(v, dtype=float) for v in line.get_data_3d())
+        if x.size >= 2 and np.allclose(x, 0.75):
+            traces.append(np.ptp(z))
+    # A line in the wall's plane spanning the view's height.
+    lo, hi = front.get_zlim()
+    assert traces and max(traces) >= 0.9 * (hi - lo)

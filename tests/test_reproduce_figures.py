@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,8 @@ from newtonapf.geometry.obstacles import Spheres
 from newtonapf.geometry.proximity import World
 from newtonapf.kinematics import PlanarChain
 from newtonapf.problem import Problem
-from newtonapf.reproduce import figures, tables
+from newtonapf.reproduce import alpha, figures, tables
+from newtonapf.reproduce.phases import Phases, caption, phases
 from newtonapf.solver import SolverSettings, solve
 from newtonapf.summary import sign_flips
 
@@ -183,3 +185,113 @@ def test_table_entries_from_runs(runs):
         else:
             assert ours[key] is None and r.reason in notes[key]
     assert tables.min_last_link_clearance(runs["gd"]) == runs["gd"].clearance_last_link.min()
+
+
+def _synthetic(run, errors, q1, goal_iteration=-1):
+    """``run`` with its end-effector errors along x and its joint 1 replaced."""
+    n = len(errors)
+    p_ee = np.zeros((n, 2))
+    p_ee[:, 0] = errors
+    q = np.zeros((n, 15))
+    q[:, 0] = q1
+    return replace(run, q=q, p_ee=p_ee, goal=np.zeros(2), iterations=n - 1,
+                   goal_iteration=goal_iteration)
+
+
+def test_phases_split_a_stalled_run_where_its_error_reduction_is_done(runs):
+    # Error falls 2.0 -> 0.3 over iterations 0..10 (0.17 m per iteration), then chatters
+    # at 0.2-0.21 m: its largest reduction is 1.8 m.
+    fall = 2.0 - 0.17 * np.arange(11)
+    stall = 0.2 + 0.01 * (np.arange(40) % 2)
+    q1 = np.concatenate((np.linspace(0.0, 1.0, 11), 1.0 + 0.01 * (np.arange(1, 41) % 2)))
+    r = _synthetic(runs["newton"], np.concatenate((fall, stall)), q1)
+    ph = phases(r)
+    # 90 % of it leaves 0.18 m, an error of 0.38 m: first reached at iteration 9.5 -> 10.
+    assert ph.approach_end == 10 and ph.stalled and ph.iterations == 50
+    assert ph.flips_approach == 0  # joint 1 moves one way while the arm approaches
+    assert ph.flips_stall == sign_flips(q1[10:]) == 39
+    assert ph.stall_length == 40
+    # 55 % leaves 0.81 m, an error of 1.01 m: iteration 5.8 -> 6.
+    assert phases(r, fraction=0.55).approach_end == 6
+
+
+def test_a_run_that_reaches_the_goal_has_no_stall(runs):
+    r = _synthetic(runs["newton"], np.linspace(1.0, 0.0, 21), np.linspace(0.0, 1.0, 21),
+                   goal_iteration=18)
+    ph = phases(r)
+    assert (ph.approach_end, ph.stalled, ph.flips_stall, ph.stall_length) == (18, False, 0, 0)
+    with pytest.raises(InputError, match="figure.fraction"):
+        phases(r, fraction=1.0)
+
+
+def test_caption_gives_both_methods_flips_in_each_window():
+    w = {"newton": Phases(44, 5000, True, 2, 3436), "gd": Phases(55, 5000, True, 22, 4944)}
+    text = caption(w)
+    approach, stall = text.splitlines()
+    assert "Newton 2 in 0-44" in approach and "gradient descent 22 in 0-55" in approach
+    assert "Newton 3436 in 44-5000" in stall and "gradient descent 4944 in 55-5000" in stall
+    assert len(caption({"newton": Phases(117, 117, False, 36, 0)}).splitlines()) == 1
+
+
+def test_phase_shading_covers_approach_then_stall():
+    ax = Figure().add_subplot()
+    handles = figures._mark_phases(ax, Phases(44, 5000, True, 2, 3436))
+    spans = []
+    for p in ax.patches:
+        x = p.get_patch_transform().transform(p.get_path().vertices)[:, 0]
+        spans.append((float(x.min()), float(x.max())))
+    spans.sort()
+    assert spans == [(0.0, 44.0), (44.0, 5000.0)]
+    labels = [h.get_label() for h in handles]
+    assert labels == ["Approach, iterations 0-44", "Stall at the local minimum, 44-5000"]
+
+
+def test_envelope_holds_every_value_of_its_block():
+    rng = np.random.default_rng(3)
+    y = rng.normal(size=1001)
+    x, lo, hi = figures.envelope(y, 100, 64)
+    assert x[0] == 100 and x[-1] == 1000
+    for b in range(len(x) - 1):
+        block = y[100 + 64 * b: min(100 + 64 * (b + 1), 1001)]
+        assert lo[b] == block.min() and hi[b] == block.max()
+    assert lo[-1] == lo[-2] and hi[-1] == hi[-2]
+
+
+def test_gif_has_a_legend_below_the_panels(tmp_path, runs, scene):
+    path = figures.fig_test2_side_by_side(tmp_path / "g.gif", runs, scene, n_frames=12)
+    with Image.open(path) as im:
+        im.seek(0)
+        rgb = np.asarray(im.convert("RGB")).astype(int)
+    strip = rgb[int(0.9 * rgb.shape[0]):]  # below the axes and their x labels
+    green = np.asarray([int(255 * c) for c in (0.17, 0.63, 0.17)])
+    assert np.any(np.abs(strip - green).max(axis=-1) < 30)  # the goal's legend marker
+    assert np.mean(strip.sum(axis=-1) < 200) > 0.002  # and its text
+
+
+def test_parameter_line_spells_out_a_value_per_method():
+    line = tables.parameter_line({"k_rep": 0.0025, "alpha": {"newton": 0.028284, "gd": 0.01}})
+    assert line == "Parameters: k_rep=0.0025, alpha[newton]=0.028284, alpha[gd]=0.01"
+    assert "{" not in line
+
+
+def _row(test, method, alpha, cuts, reason="goal"):
+    return {"test": test, "method": method, "alpha": alpha, "reason": reason,
+            "iterations": 10, "safety_cuts": cuts, "min_clearance": 0.01}
+
+
+def test_alpha_rule_stops_at_the_first_failure_and_prints_plain_numbers():
+    grid = (0.01, 0.02, 0.04, 0.08)
+    rows = []
+    for a in grid:
+        # Test 1: gd crosses first at 0.04, though 0.08 happens to be clean again.
+        rows += [_row("test1", "newton", a, 0, "stagnation"),
+                 _row("test1", "gd", a, 1 if a == 0.04 else 0, "max_iterations")]
+        rows += [_row("test2", "newton", a, 0 if a < 0.08 else 3),
+                 _row("test2", "gd", a, 0, "goal" if a < 0.02 else "stagnation"),
+                 _row("test2", "momentum", a, 0)]
+    chosen = alpha.choose(rows)
+    assert chosen == {"test1": 0.02, "test2": {"newton": 0.04, "gd": 0.01, "momentum": 0.08}}
+    md = alpha.markdown(rows, chosen)
+    assert md.rstrip().endswith(
+        "Chosen alpha [rad]: test1 (shared) 0.02; test2: newton 0.04, gd 0.01, momentum 0.08")
+    assert "{" not in md

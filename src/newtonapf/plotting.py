@@ -475,9 +475,13 @@ def _draw_solids(ax: Axes3D, solids: _Solids) -> None:
     if solids.planes:
         # Fainter than the solids: seen face-on (a floor from the top) it covers the view.
         ax.add_collection3d(Poly3DCollection(
-            solids.planes, facecolor=_OBSTACLE_COLOR, alpha=0.08, edgecolor="darkred",
-            linewidths=0.6,
+            solids.planes, facecolor=_OBSTACLE_COLOR, alpha=0.08, edgecolor="none",
         ))
+        # Its outline as a line too: seen edge-on (a wall from the front) a polygon has
+        # no area and draws nothing, but its outline is the wall's trace.
+        for patch in solids.planes:
+            loop = np.vstack((patch, patch[:1]))
+            ax.plot(loop[:, 0], loop[:, 1], loop[:, 2], color="darkred", lw=1.6, alpha=0.8)
     for x, y, z in solids.surfaces:
         ax.plot_surface(x, y, z, color=_OBSTACLE_COLOR, alpha=0.35, linewidth=0,
                         shade=True, antialiased=False)
@@ -612,13 +616,62 @@ def _labelled_links(clearance: np.ndarray, n_nearest: int = 5) -> set[int]:
     return set(np.argsort(np.min(clearance, axis=0))[:n_nearest].tolist())
 
 
+FLAT_SPREAD = 0.05
+"""Spread (max - min) of the self-collision minimum, as a share of its mean, below which
+the legend calls the curve nearly constant."""
+
+
+def nearest_self_pair(problem: Problem, result: PlanResult) -> tuple[int, int, int] | None:
+    """The self-collision pair that sets the run's smallest self clearance.
+
+    Args:
+        problem: The problem that was solved.
+        result: The run.
+
+    Returns:
+        ``(iteration, link_a, link_b)`` (0-based link indices), or None without self
+        pairs.
+    """
+    cs = result.clearance_self
+    pairs = problem.world.pairs
+    if pairs.shape[0] == 0 or not np.isfinite(cs).any():
+        return None
+    k = int(np.argmin(cs))
+    ev = problem.evaluate(result.q[k], value=False)
+    a, b = pairs[int(np.argmin(ev.clearance.self_pairs))]
+    return k, int(a), int(b)
+
+
+def self_collision_label(problem: Problem, result: PlanResult) -> str:
+    """Legend text of the self-collision curve: what it is, which pair sets it.
+
+    The curve is the minimum over every checked link pair, so it is often one pair's
+    distance all along (two links that the link between them holds apart); a flat line
+    is then the geometry, not a stuck plot.
+    """
+    n = problem.world.pairs.shape[0]
+    text = f"Self-collision: minimum over {n} link pairs (to ρ0 self = {problem.self_rho0:g} m)"
+    found = nearest_self_pair(problem, result)
+    if found is not None:
+        k, a, b = found
+        robot = problem.robot
+        text += f"\nnearest {robot.link_name(a)} / {robot.link_name(b)} at iteration {k}"
+    cs = result.clearance_self[np.isfinite(result.clearance_self)]
+    mean = float(np.mean(cs)) if cs.size else 0.0
+    if cs.size > 1 and mean > 0 and float(np.ptp(cs)) <= FLAT_SPREAD * mean:
+        text += "\nnearly constant: that pair's spacing barely changes"
+    return text
+
+
 def clearance_figure(problem: Problem, result: PlanResult, name: str) -> Figure:
     """Each link's clearance ``rho - rho0`` [m] over the iterations, and the self minimum.
 
     One line per link (its minimum over the obstacles, ``result.clearance_links``), the
-    self-collision minimum ``rho - rho0_self`` dashed black, 0 (the forbidden distance)
-    solid and ``rho1 - rho0`` (the influence distance) dotted. The y axis is linear and
-    clipped above (see :func:`_clearance_top`) so that the part near 0 is readable.
+    self-collision minimum ``rho - rho0_self`` dashed black (its label names the pair
+    that sets it, :func:`self_collision_label`), 0 (the forbidden distance) solid and
+    ``rho1 - rho0`` (the influence distance) dotted. The y axis is linear and clipped
+    above (see :func:`_clearance_top`) so that the part near 0 is readable; the legend
+    then says where.
 
     Args:
         problem: The problem that was solved.
@@ -640,7 +693,7 @@ def clearance_figure(problem: Problem, result: PlanResult, name: str) -> Figure:
     curves = [c]
     if np.isfinite(result.clearance_self).any():
         ax.plot(it, result.clearance_self, "--", color="k", lw=1.3,
-                label="Self-collision minimum (to ρ0 self)")
+                label=self_collision_label(problem, result))
         curves.append(result.clearance_self[:, None])
     band = _influence_band(problem)
     ax.axhline(0.0, color="k", lw=0.9, label="ρ = ρ0 (forbidden)")
@@ -652,18 +705,22 @@ def clearance_figure(problem: Problem, result: PlanResult, name: str) -> Figure:
     ax.set_ylabel("Clearance ρ - ρ0 [m]")
     stacked = np.concatenate(curves, axis=1)
     finite = stacked[np.isfinite(stacked)]
+    notes: list[Any] = []
     if finite.size:
         top = _clearance_top(stacked, band)
         ax.set_ylim(min(0.0, float(finite.min())) - 0.05 * top, top)
         if finite.max() > top:
-            ax.text(0.99, 0.98, f"clipped at {top:.3g} m", transform=ax.transAxes,
-                    ha="right", va="top", fontsize=7, color="0.4")
+            # In the legend, not on the axes, where it would cover the curves.
+            notes.append(Patch(facecolor="none", edgecolor="none",
+                               label=f"y axis clipped at {top:.3g} m "
+                                     f"(largest value {float(finite.max()):.3g} m)"))
     else:
         ax.text(0.5, 0.5, "No obstacle or self-collision pairs", transform=ax.transAxes,
                 ha="center", va="center")
     note = "" if len(named) == c.shape[1] else f" ({len(named)} nearest of {c.shape[1]} named)"
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
-              title=f"Links{note}", ncols=1 if len(named) <= 12 else 2)
+    handles = [*ax.get_legend_handles_labels()[0], *notes]
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+              borderaxespad=0.0, title=f"Links{note}", ncols=1 if len(named) <= 12 else 2)
     ax.set_title(_title(name, result, "clearance of every link"))
     return fig
 
@@ -777,6 +834,8 @@ __all__ = [
     "clearance_figure",
     "configurations_figure",
     "joints_figure",
+    "nearest_self_pair",
     "plot_run",
+    "self_collision_label",
     "snapshot_indices",
 ]

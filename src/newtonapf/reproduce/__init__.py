@@ -1,19 +1,41 @@
 """Reproduction of the paper's Tests 1 and 2: runs, tables, figures.
 
-``run(out_dir)`` is what ``newtonapf reproduce`` calls. Every parameter is in
-:mod:`newtonapf.reproduce.config`; docs/reproduction.md explains each choice.
+``run(out_dir)`` is what ``newtonapf reproduce`` calls. Each row of Tables 2 and 4 is
+one scene file under ``newtonapf/scenes/paper/`` (:mod:`newtonapf.reproduce.config`
+names them); docs/reproduction.md explains each choice.
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+import math
+from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import Any
 
 from newtonapf.reproduce import config
-from newtonapf.reproduce.runs import Run, run_paper, run_safeguarded
+from newtonapf.reproduce.runs import Run, run_row
 
-__all__ = ["run"]
+__all__ = ["collect", "results_table", "rounded", "run"]
+
+SIGNIFICANT_DIGITS = 12
+"""Significant digits of every float written to ``results.json``."""
+
+
+def rounded(value: Any, digits: int = SIGNIFICANT_DIGITS) -> Any:
+    """``value`` with every float, also inside dicts and lists, cut to ``digits`` digits.
+
+    Binary round-off such as ``0.1 ** 2 / 4 = 0.0025000000000000005`` is dropped, so the
+    file shows the value one set (``0.0025``). Ints, bools, strings, None and the
+    non-finite floats pass unchanged.
+    """
+    if isinstance(value, float):
+        return float(f"{value:.{digits}g}") if math.isfinite(value) else value
+    if isinstance(value, Mapping):
+        return {k: rounded(v, digits) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [rounded(v, digits) for v in value]
+    return value
 
 
 def _summary(r: Run) -> dict:
@@ -33,6 +55,45 @@ def _params(r: Run) -> dict:
         "rho1": f["rho1"],
         "repulsion": f["repulsion"],
     }
+
+
+def collect(
+    quick: bool = False, progress: Callable[[str], None] | None = None
+) -> dict[str, dict[str, Run]]:
+    """Solve every row of both tests from its scene file.
+
+    Args:
+        quick: Cap every run at :data:`~newtonapf.reproduce.config.QUICK_ITERATIONS`
+            iterations (for smoke tests); the numbers are then not the reproduction's.
+        progress: Called with one line of progress text now and then.
+
+    Returns:
+        ``runs[test][label]``, in the order of :data:`~newtonapf.reproduce.config.ROWS`.
+    """
+    say = progress or (lambda _msg: None)
+    cap = config.QUICK_ITERATIONS if quick else None
+    runs: dict[str, dict[str, Run]] = {t: {} for t in config.TESTS}
+    for test in config.TESTS:
+        for label in config.ROWS[test]:
+            say(f"{test}: {label}, scene scenes/paper/{config.scene_file(test, label)}")
+            runs[test][label] = run_row(test, label, cap, progress=say)
+    return runs
+
+
+def results_table(runs: Mapping[str, Mapping[str, Run]]) -> dict:
+    """The ``results.json`` content: each row's summary, floats to 12 digits.
+
+    Each entry is :func:`newtonapf.summary.summarize` of the run, the same table that
+    ``newtonapf plan --json`` writes for the row's scene, plus ``repulsion``.
+    """
+    return rounded({t: {m: _summary(r) for m, r in rows.items()} for t, rows in runs.items()})
+
+
+def _alphas(rows: Mapping[str, Run]) -> float | dict[str, float]:
+    """The paper-step rows' alpha [rad]: one number when they share it, else by row."""
+    alphas = {m: r.settings.alpha for m, r in rows.items() if r.settings.step == "paper"}
+    values = set(alphas.values())
+    return values.pop() if len(values) == 1 else alphas
 
 
 def run(
@@ -56,31 +117,22 @@ def run(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     say = progress or (lambda _msg: None)
-    cap = 300 if quick else None
-    runs: dict[str, dict[str, Run]] = {t: {} for t in config.TESTS}
-    for test in config.TESTS:
-        for method in config.METHODS[test]:
-            alpha = config.ALPHA[test] if test == "test1" else config.ALPHA[test][method]
-            say(f"{test}: {method}, paper step alpha = {alpha} rad")
-            runs[test][method] = run_paper(test, method, alpha, cap, say)
-    say("test2: safeguarded Newton, run on until it settles")
-    runs["test2"]["safeguarded"] = run_safeguarded(cap)
-
-    results = {t: {m: _summary(r) for m, r in runs[t].items()} for t in config.TESTS}
+    runs = collect(quick, say)
+    results = results_table(runs)
     (out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
 
     t1, t2 = runs["test1"], runs["test2"]
     ours2 = {m: tables.min_last_link_clearance(r.result) for m, r in t1.items()}
     (out / "table2.md").write_text(
         "# Table 2: minimum rho(15, j) - rho0 of the last link, Test 1\n\n"
-        + tables.table2_markdown(ours2, {**_params(t1["newton"]), "alpha": config.ALPHA["test1"]})
+        + tables.table2_markdown(ours2, rounded({**_params(t1["newton"]), "alpha": _alphas(t1)}))
     )
     iters, notes = tables.iterations_to_goal({m: r.result for m, r in t2.items()})
-    params = {**_params(t2["newton"]), "alpha": config.ALPHA["test2"]}
-    params["safeguarded repulsion"] = config.SAFEGUARDED_PROFILE
+    params = {**_params(t2["newton"]), "alpha": _alphas(t2)}
+    params["safeguarded repulsion"] = t2["safeguarded"].scene.config["field"]["repulsion"]
     (out / "table4.md").write_text(
         "# Table 4: iterations to the 0.02 m goal tolerance, Test 2\n\n"
-        + tables.table4_markdown(iters, notes, params)
+        + tables.table4_markdown(iters, notes, rounded(params))
     )
     say("figures")
     scene1 = figures.SceneGeometry.from_problem(

@@ -2,8 +2,10 @@
 
 ``python -m newtonapf.reproduce.alpha [--out FILE]`` runs every method of both tests at
 every alpha of :data:`~newtonapf.reproduce.config.ALPHA_GRID`, prints one row per run,
-and the alpha the rule picks. A run "crosses" when the continuous collision check had
-to shorten any of its steps: without that check the step would have entered rho0.
+and the alpha the rule picks. Every other setting is the row's scene file's
+(``scenes/paper/``); the chosen alphas are written there by hand. A run "crosses" when
+the continuous collision check had to shorten any of its steps: without that check the
+step would have entered rho0.
 """
 
 from __future__ import annotations
@@ -82,7 +84,8 @@ def markdown(rows: list[dict], chosen: dict) -> str:
             f"{r['reason']} | {r['iterations']} | {r['min_clearance']:.4f} |"
         )
     lines.append("")
-    lines.append(f"Chosen: test1 (shared) alpha = {chosen['test1']}; test2 = {chosen['test2']}")
+    test2 = ", ".join(f"{m} {a}" for m, a in chosen["test2"].items())
+    lines.append(f"Chosen alpha [rad]: test1 (shared) {chosen['test1']}; test2: {test2}")
     return "\n".join(lines) + "\n"
 
 

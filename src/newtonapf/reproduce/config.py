@@ -1,13 +1,17 @@
-"""Every parameter of the reproduction of the paper's Tests 1 and 2, in one place.
+"""Which runs make up the reproduction of the paper's Tests 1 and 2, and where they live.
+
+Every setting of a run (method, step policy, alpha, repulsion profile, iteration limit,
+stagnation window) is in its scene file under ``newtonapf/scenes/paper/``, one file per
+row of Tables 2 and 4: ``newtonapf plan`` on that file gives the row's entry of
+``results.json``. Nothing here repeats those values.
 
 The paper gives none of k_att, k_rep, rho0, rho1, alpha or lambda. Gains come from the
-library defaults (:mod:`newtonapf.defaults`), rho0 and rho1 from the scene files, and
-the step lengths alpha from the paper's own rule, applied by :mod:`.alpha`: raise alpha
-along :data:`ALPHA_GRID` until a run first needs the continuous collision check to
-shorten a step (it would "overshoot through" a forbidden zone) or, in Test 2, stops
-short of the goal; keep the last alpha before that. Test 1 uses one alpha for both
-methods, as the paper did.
-See docs/reproduction.md for the reasoning and the search table.
+library defaults (:mod:`newtonapf.defaults`), and the step lengths alpha in the files
+from the paper's own rule, applied by :mod:`.alpha`: raise alpha along
+:data:`ALPHA_GRID` until a run first needs the continuous collision check to shorten a
+step (it would "overshoot through" a forbidden zone) or, in Test 2, stops short of the
+goal; keep the last alpha before that. Test 1 uses one alpha for both methods, as the
+paper did. See docs/reproduction.md for the reasoning and the search table.
 """
 
 from __future__ import annotations
@@ -17,35 +21,29 @@ import numpy as np
 TESTS = ("test1", "test2")
 """The two experiments."""
 
-SCENES = {"test1": "paper_test1.toml", "test2": "paper_test2.toml"}
-"""Scene file of each test, shipped in ``newtonapf/scenes``."""
+SCENE_DIR = ("scenes", "paper")
+"""Folder of the row scenes inside the ``newtonapf`` package."""
 
 METHODS = {"test1": ("newton", "gd"), "test2": ("newton", "gd", "momentum")}
 """Methods compared with the paper's normalised step (eqs. 7-9) in each test."""
 
-PAPER_PROFILE = "paper"
-"""Repulsion used by every paper-step run: eq. 6 exactly as printed."""
-
-SAFEGUARDED_PROFILE = "paper_c1"
-"""Repulsion of the safeguarded run: eq. 6 plus the linear term that makes it C1 at
-rho1, with the same k_rep, rho0 and rho1."""
+ROWS = {"test1": METHODS["test1"], "test2": (*METHODS["test2"], "safeguarded")}
+"""Every run of each test, in table order: the paper-step methods, then, in Test 2, the
+safeguarded Newton step, which the paper does not have."""
 
 ALPHA_GRID = tuple(float(a) for a in np.round(0.0025 * 2.0 ** (np.arange(13) / 2.0), 6))
-"""Candidate fixed step lengths [rad]: 0.0025 to 0.16, a factor sqrt(2) apart."""
+"""Candidate fixed step lengths [rad] of the alpha search: 0.0025 to 0.16, a factor
+sqrt(2) apart."""
 
-ALPHA = {
-    "test1": 0.028284,
-    "test2": {"newton": 0.028284, "gd": 0.014142, "momentum": 0.007071},
-}
-"""Fixed step lengths [rad] chosen by :mod:`.alpha` (see docs/reproduction.md)."""
+QUICK_ITERATIONS = 300
+"""Iteration cap of every run in quick mode (smoke tests; not the reproduction's numbers)."""
 
-MAX_ITERATIONS = {"test1": 5000, "test2": 60000}
-"""Iteration limits. Test 1 is compared "after a period of time", as in the paper."""
 
-STALL_WINDOW = 1000
-"""Iterations without a new lowest potential that end a paper-step run as stagnation.
-A fixed step does not lower the potential every iteration, so this is longer than the
-library default."""
+def scene_file(test: str, label: str) -> str:
+    """File name of a row's scene, e.g. ``test2_momentum.toml``.
 
-SETTLE_LIMIT = 200
-"""Iterations the safeguarded run may take past the tolerance to settle."""
+    Args:
+        test: ``test1`` or ``test2``.
+        label: A key of :data:`ROWS` ``[test]``.
+    """
+    return f"{test}_{label}.toml"

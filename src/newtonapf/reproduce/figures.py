@@ -7,6 +7,11 @@ nothing here selects a backend or opens a window: PNGs are rendered by Agg.
 
 Method keys follow :class:`~newtonapf.solver.run.SolverSettings`: ``newton``, ``gd`` and
 ``momentum`` (any other key is drawn with a neutral colour and the key as its label).
+
+The Test 1 figures (Figs. 3-8) shade each run's approach and its stall at the local
+minimum (:mod:`newtonapf.reproduce.phases`) and give both methods' joint-1 sign flips
+in each window in their titles: read over the whole run, the fixed step's chatter at
+the minimum would hide what the approach shows.
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ from newtonapf.fields.repulsion import ObstacleRepulsion
 from newtonapf.geometry.obstacles import Spheres
 from newtonapf.kinematics.planar import PlanarChain
 from newtonapf.problem import Problem
+from newtonapf.reproduce.phases import Phases, caption, phases
 from newtonapf.solver.run import PlanResult
 from newtonapf.summary import sign_flips
 
@@ -413,62 +419,139 @@ def fig2_final_configurations(
     return _save(fig, path)
 
 
-# ---------------------------------------------------------------- Figs. 3-6
+# ---------------------------------------------------------------- Figs. 3-8: phases
+
+_APPROACH_COLOR = "tab:green"
+_STALL_COLOR = "0.5"
 
 
-def _fig_joints(path: Path, result: PlanResult, title: str) -> Path:
+def _windows(
+    result: PlanResult, key: str, windows: Mapping[str, Phases] | None
+) -> tuple[Phases, Mapping[str, Phases]]:
+    """This run's phases and those of every method for the caption.
+
+    Args:
+        result: The run drawn.
+        key: Its method key.
+        windows: Every method's phases (both Test 1 runs); None computes this run's only.
+    """
+    if windows is None or key not in windows:
+        own = phases(result)
+        return own, {**(windows or {}), key: own}
+    return windows[key], windows
+
+
+def _mark_phases(ax: Axes, ph: Phases) -> list[Any]:
+    """Shade the approach (green) and the stall (grey) on an iteration axis.
+
+    Returns:
+        Legend proxies for the two windows.
+    """
+    ax.axvspan(0, ph.approach_end, color=_APPROACH_COLOR, alpha=0.12, lw=0, zorder=0)
+    handles: list[Any] = [Patch(facecolor=_APPROACH_COLOR, alpha=0.25,
+                                label=f"Approach, iterations 0-{ph.approach_end}")]
+    if ph.stalled:
+        ax.axvspan(ph.approach_end, ph.iterations, color=_STALL_COLOR, alpha=0.1, lw=0,
+                   zorder=0)
+        ax.axvline(ph.approach_end, color="0.25", lw=0.8, ls="--", zorder=1)
+        handles.append(Patch(facecolor=_STALL_COLOR, alpha=0.3,
+                             label=f"Stall at the local minimum, {ph.approach_end}-"
+                                   f"{ph.iterations}"))
+    return handles
+
+
+def _close_up_end(windows: Mapping[str, Phases], iterations: int) -> int:
+    """Last iteration of an approach close-up: three times the longest approach, >= 60."""
+    longest = max(p.approach_end for p in windows.values())
+    return int(min(iterations, max(3 * longest, 60)))
+
+
+def _fig_joints(
+    path: Path, result: PlanResult, title: str, key: str,
+    windows: Mapping[str, Phases] | None,
+) -> Path:
+    own, windows = _windows(result, key, windows)
     n = result.q.shape[1]
     it = np.arange(len(result.q))
+    stop = _close_up_end(windows, result.iterations)
     colors = mpl.colormaps["turbo"](np.linspace(0.05, 0.95, n))
-    fig = _figure(7.2, 4.0)
-    ax = fig.add_subplot()
+    fig = _figure(7.6, 6.2)
+    whole, close = fig.subplots(2, 1, height_ratios=(1, 1))
+    proxies = _mark_phases(whole, own)
+    _mark_phases(close, own)
     for j in range(n):
-        ax.plot(it, result.q[:, j], color=colors[j], lw=1.0, label=f"q{j + 1}")
-    ax.set_xlabel("Iteration")
-    ax.set_ylabel("Joint angle [rad]")
-    ax.set_xlim(0, max(it[-1], 1))
-    ax.set_title(f"{title}: {result.iterations} iterations, {_outcome(result)}")
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), ncols=1 if n <= 16 else 2,
-              borderaxespad=0.0, handlelength=1.2)
+        whole.plot(it, result.q[:, j], color=colors[j], lw=1.0, label=f"q{j + 1}")
+        close.plot(it[: stop + 1], result.q[: stop + 1, j], color=colors[j], lw=1.0)
+    whole.set_xlim(0, max(it[-1], 1))
+    whole.set_title(f"Whole run: {result.iterations} iterations, {_outcome(result)}",
+                    fontsize=8)
+    close.set_xlim(0, max(stop, 1))
+    close.set_title(f"Close-up of the approach, iterations 0-{stop}", fontsize=8)
+    close.set_xlabel("Iteration")
+    for ax in (whole, close):
+        ax.set_ylabel("Joint angle [rad]")
+    handles = [*whole.get_legend_handles_labels()[0], *proxies]
+    fig.legend(handles=handles, loc="outside lower center", ncols=min(n, 8), handlelength=1.2,
+               columnspacing=1.0)
+    fig.suptitle(f"{title}\n{caption(windows)}", fontsize=9)
     return _save(fig, path)
 
 
 @_styled
-def fig3_joints_newton(path: Path, result: PlanResult) -> Path:
+def fig3_joints_newton(
+    path: Path, result: PlanResult, windows: Mapping[str, Phases] | None = None
+) -> Path:
     """Fig. 3: every joint angle [rad] against iteration, Newton's method (Test 1).
+
+    The approach and the stall at the local minimum are shaded, and a second panel
+    shows the approach close up; the title gives each window's joint-1 sign flips.
 
     Args:
         path: Output PNG.
         result: The Newton run.
+        windows: Phases of every Test 1 run by method key
+            (:func:`~newtonapf.reproduce.phases.phases`), for the title; None uses this
+            run's only.
 
     Returns:
         ``path``.
     """
-    return _fig_joints(path, result, "Test 1: joint angles, Newton")
+    return _fig_joints(path, result, "Test 1: joint angles, Newton", "newton", windows)
 
 
 @_styled
-def fig4_joints_gd(path: Path, result: PlanResult) -> Path:
+def fig4_joints_gd(
+    path: Path, result: PlanResult, windows: Mapping[str, Phases] | None = None
+) -> Path:
     """Fig. 4: every joint angle [rad] against iteration, gradient descent (Test 1).
 
     Args:
         path: Output PNG.
         result: The gradient-descent run.
+        windows: As for :func:`fig3_joints_newton`.
 
     Returns:
         ``path``.
     """
-    return _fig_joints(path, result, "Test 1: joint angles, gradient descent")
+    return _fig_joints(path, result, "Test 1: joint angles, gradient descent", "gd", windows)
 
 
-def _fig_joint1(path: Path, result: PlanResult, title: str, color: str, window: int) -> Path:
+def _fig_joint1(
+    path: Path, result: PlanResult, title: str, key: str, window: int,
+    windows: Mapping[str, Phases] | None,
+) -> Path:
+    own, windows = _windows(result, key, windows)
+    color = _method_color(key)
     stop = min(window, result.iterations)
     it = np.arange(stop + 1)
     q1 = result.q[: stop + 1, 0]
     flips = sign_flips(q1)
-    fig = _figure(7.0, 4.8)
+    fig = _figure(7.6, 5.2)
     top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=(3, 2))
-    top.plot(it, q1, color=color, lw=1.0, marker="." if stop <= 120 else "", ms=3)
+    proxies = _mark_phases(top, own)
+    _mark_phases(bottom, own)
+    top.plot(it, q1, color=color, lw=1.0, marker="." if stop <= 120 else "", ms=3,
+             label="q1")
     # The window's own range, so a small zig-zag on a large drift stays visible.
     span = max(float(np.ptp(q1)), 1e-9)
     top.set_ylim(q1.min() - 0.08 * span, q1.max() + 0.08 * span)
@@ -478,16 +561,19 @@ def _fig_joint1(path: Path, result: PlanResult, title: str, color: str, window: 
     bottom.set_ylabel("Δq1 per iteration [rad]")
     bottom.set_xlabel("Iteration")
     bottom.set_xlim(0, max(stop, 1))
-    top.set_title(
-        f"{title}, iterations 0-{stop}: {flips} sign flips of Δq1\n"
-        f"({sign_flips(result.q[:, 0])} in the whole run of {result.iterations}"
-        f" iterations, {_outcome(result)})"
-    )
+    top.legend(handles=proxies, loc="lower right")
+    top.set_title(f"Iterations 0-{stop}: {flips} sign flips of Δq1; whole run of "
+                  f"{result.iterations}: {sign_flips(result.q[:, 0])}, {_outcome(result)}",
+                  fontsize=8)
+    fig.suptitle(f"{title}\n{caption(windows)}", fontsize=9)
     return _save(fig, path)
 
 
 @_styled
-def fig5_joint1_newton(path: Path, result: PlanResult, window: int = 300) -> Path:
+def fig5_joint1_newton(
+    path: Path, result: PlanResult, window: int = 300,
+    windows: Mapping[str, Phases] | None = None,
+) -> Path:
     """Fig. 5: close-up of joint 1 [rad] and its increments, Newton's method (Test 1).
 
     Args:
@@ -495,32 +581,72 @@ def fig5_joint1_newton(path: Path, result: PlanResult, window: int = 300) -> Pat
         result: The Newton run.
         window: Iterations shown from the start (the whole run when shorter); use the
             same value as for :func:`fig6_joint1_gd`.
+        windows: As for :func:`fig3_joints_newton`.
 
     Returns:
         ``path``.
     """
-    return _fig_joint1(path, result, "Joint 1, Newton", _method_color("newton"), window)
+    return _fig_joint1(path, result, "Test 1: joint 1, Newton", "newton", window, windows)
 
 
 @_styled
-def fig6_joint1_gd(path: Path, result: PlanResult, window: int = 300) -> Path:
+def fig6_joint1_gd(
+    path: Path, result: PlanResult, window: int = 300,
+    windows: Mapping[str, Phases] | None = None,
+) -> Path:
     """Fig. 6: close-up of joint 1 [rad] and its increments, gradient descent (Test 1).
 
     Args:
         path: Output PNG.
         result: The gradient-descent run.
         window: Iterations shown from the start (the whole run when shorter).
+        windows: As for :func:`fig3_joints_newton`.
 
     Returns:
         ``path``.
     """
-    return _fig_joint1(path, result, "Joint 1, gradient descent", _method_color("gd"), window)
+    return _fig_joint1(path, result, "Test 1: joint 1, gradient descent", "gd", window,
+                       windows)
 
 
-# ---------------------------------------------------------------- Figs. 7-8
+def envelope(
+    y: np.ndarray, start: int, block: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Minimum and maximum of ``y`` over consecutive blocks of iterations.
+
+    Args:
+        y: (T + 1,) one recorded curve, indexed by iteration.
+        start: First iteration to cover.
+        block: Iterations per block (>= 1).
+
+    Returns:
+        ``x`` (B + 1,) block edges [iteration] and ``lo``, ``hi`` (B + 1,) each block's
+        minimum and maximum, repeated at the last edge, for a ``drawstyle="steps-post"``
+        or ``step="post"`` fill.
+    """
+    seg = np.asarray(y[start:], dtype=float)
+    n = -(-len(seg) // block)
+    pad = np.full(n * block - len(seg), np.nan)
+    blocks = np.concatenate((seg, pad)).reshape(n, block)
+    lo, hi = np.nanmin(blocks, axis=1), np.nanmax(blocks, axis=1)
+    x = start + np.minimum(np.arange(n + 1) * block, len(seg) - 1)
+    return x, np.append(lo, lo[-1]), np.append(hi, hi[-1])
 
 
-def _fig_last_link(path: Path, result: PlanResult, title: str, influence: float | None) -> Path:
+def _block_mean(y: np.ndarray, start: int, block: int) -> tuple[np.ndarray, np.ndarray]:
+    """Block edges and each block's mean, laid out as :func:`envelope`'s."""
+    seg = np.asarray(y[start:], dtype=float)
+    n = -(-len(seg) // block)
+    means = np.array([seg[i * block:(i + 1) * block].mean() for i in range(n)])
+    x = start + np.minimum(np.arange(n + 1) * block, len(seg) - 1)
+    return x, np.append(means, means[-1])
+
+
+def _fig_last_link(
+    path: Path, result: PlanResult, title: str, key: str, influence: float | None,
+    windows: Mapping[str, Phases] | None,
+) -> Path:
+    own, windows = _windows(result, key, windows)
     c = result.clearance_last_link
     it = np.arange(len(c))
     m = c.shape[1]
@@ -528,65 +654,110 @@ def _fig_last_link(path: Path, result: PlanResult, title: str, influence: float 
               else mpl.colormaps["turbo"](np.linspace(0.05, 0.95, m)))
     k, j = np.unravel_index(int(np.argmin(c)), c.shape)
     cmin = float(c[k, j])
-    # The top panel shows every obstacle; the bottom one zooms in on the repulsion band.
     band = max(influence if influence is not None else 0.0, 2.0 * cmin, 0.02) * 1.3
-    fig = _figure(7.2, 5.2)
-    full, zoom = fig.subplots(2, 1, sharex=True, height_ratios=(1, 1))
-    for ax in (full, zoom):
-        for jj in range(m):
-            ax.plot(it, c[:, jj], color=colors[jj], lw=1.0, label=f"j = {jj + 1}")
+    stop = _close_up_end(windows, result.iterations)
+    start = own.approach_end if own.stalled else 0
+    # About 100 blocks over the stall: each block's band is the range the chatter spans.
+    block = max(1, (result.iterations - start) // 100)
+    fig = _figure(7.8, 6.6)
+    axd = fig.subplot_mosaic([["whole", "whole"], ["approach", "stall"]])
+    whole, approach, stall = axd["whole"], axd["approach"], axd["stall"]
+    proxies = _mark_phases(whole, own)
+    _mark_phases(approach, own)
+    for jj in range(m):
+        x, lo, hi = envelope(c[:, jj], 0, max(1, result.iterations // 400))
+        whole.fill_between(x, lo, hi, step="post", color=colors[jj], alpha=0.45, lw=0,
+                           label=f"j = {jj + 1}")
+        approach.plot(it[: stop + 1], c[: stop + 1, jj], color=colors[jj], lw=1.0)
+        x, lo, hi = envelope(c[:, jj], start, block)
+        stall.fill_between(x, lo, hi, step="post", color=colors[jj], alpha=0.45, lw=0)
+        x, mean = _block_mean(c[:, jj], start, block)
+        stall.plot(x, mean, drawstyle="steps-post", color=colors[jj], lw=0.9)
+    for ax in (whole, approach, stall):
         ax.axhline(0.0, color="k", lw=1.0, label="ρ = ρ0 (forbidden)")
         if influence is not None:
             ax.axhline(influence, color="0.4", lw=0.8, ls="--", label="ρ = ρ1 (influence)")
-        ax.set_ylabel("ρ(15, j) - ρ0 [m]" if result.q.shape[1] == 15 else "ρ(last, j) - ρ0 [m]")
-    zoom.set_ylim(-0.1 * band, band)
-    zoom.plot(k, cmin, "o", mfc="none", color="k", ms=6, mew=1.2, zorder=5)
-    right = k > 0.6 * max(it[-1], 1)
-    zoom.annotate(
-        f"min {cmin:.4f} m (obstacle {j + 1}, iteration {k})",
-        (k, cmin), xytext=(0.35 if right else 0.65, 0.93), textcoords="axes fraction",
-        ha="center", va="top", fontsize=8, arrowprops={"arrowstyle": "->", "lw": 0.8},
+    whole.set_xlim(0, max(it[-1], 1))
+    whole.set_ylabel("ρ(15, j) - ρ0 [m]" if result.q.shape[1] == 15 else "ρ(last, j) - ρ0 [m]")
+    whole.set_title(f"Whole run: range of each curve over blocks of "
+                    f"{max(1, result.iterations // 400)} iterations", fontsize=8)
+    approach.set_xlim(0, max(stop, 1))
+    approach.set_ylim(-0.1 * band, 5.0 * band)
+    approach.set_title(f"Approach close-up, iterations 0-{stop}", fontsize=8)
+    approach.set_ylabel("[m]")
+    stall.set_xlim(start, max(result.iterations, start + 1))
+    stall.set_ylim(-0.1 * band, band)
+    stall.set_title(
+        (f"Stall at the local minimum, iterations {start}-{result.iterations}:\n"
+         if own.stalled else "Whole run, repulsion band:\n")
+        + f"range (band) and mean (line) over blocks of {block}", fontsize=8)
+    for ax in (approach, stall):
+        ax.set_xlabel("Iteration")
+    target = stall if (own.stalled and k >= start) or not own.stalled else approach
+    target.plot(k, cmin, "o", mfc="none", color="k", ms=6, mew=1.2, zorder=5)
+    x0, x1 = target.get_xlim()
+    right = (k - x0) > 0.6 * (x1 - x0)
+    target.annotate(
+        f"min {cmin:.4f} m\n(obstacle {j + 1}, iteration {k})",
+        (k, cmin), xytext=(0.3 if right else 0.7, 0.93), textcoords="axes fraction",
+        ha="center", va="top", fontsize=7, arrowprops={"arrowstyle": "->", "lw": 0.8},
         bbox={"boxstyle": "round", "fc": "white", "ec": "0.6"},
     )
-    zoom.set_xlim(0, max(it[-1], 1))
-    zoom.set_xlabel("Iteration")
-    zoom.set_title("Close-up of the repulsion band", fontsize=8)
-    fig.suptitle(f"{title}\n{result.iterations} iterations, {_outcome(result)}", fontsize=9)
-    fig.legend(*full.get_legend_handles_labels(), loc="outside right upper", handlelength=1.5)
+    handles = [*whole.get_legend_handles_labels()[0], *proxies]
+    fig.legend(handles=handles, loc="outside lower center", handlelength=1.5, ncols=5,
+               title="Obstacle j as numbered in the paper (obstacles[j - 1] in the scene)",
+               title_fontsize=8, columnspacing=1.0)
+    fig.suptitle(f"{title}: {result.iterations} iterations, {_outcome(result)}\n"
+                 f"{caption(windows)}", fontsize=9)
     return _save(fig, path)
 
 
 @_styled
-def fig7_last_link_newton(path: Path, result: PlanResult, influence: float | None = None) -> Path:
+def fig7_last_link_newton(
+    path: Path, result: PlanResult, influence: float | None = None,
+    windows: Mapping[str, Phases] | None = None,
+) -> Path:
     """Fig. 7: ``rho(last, j) - rho0`` [m] for every obstacle j, Newton's method.
+
+    Three panels: the whole run as each curve's range over short blocks of iterations,
+    the approach close up, and the stall at the local minimum as ranges in the
+    repulsion band, where the smallest clearance is marked. Obstacles are numbered
+    from 1, as in the paper's figure.
 
     Args:
         path: Output PNG.
         result: The Newton run (its ``clearance_last_link`` columns are plotted).
         influence: ``rho1 - rho0`` [m] to mark where repulsion starts; None omits it.
+        windows: As for :func:`fig3_joints_newton`.
 
     Returns:
         ``path``.
     """
     return _fig_last_link(
-        path, result, "Test 1: last link to each obstacle, Newton", influence
+        path, result, "Test 1: last link to each obstacle, Newton", "newton", influence,
+        windows,
     )
 
 
 @_styled
-def fig8_last_link_gd(path: Path, result: PlanResult, influence: float | None = None) -> Path:
+def fig8_last_link_gd(
+    path: Path, result: PlanResult, influence: float | None = None,
+    windows: Mapping[str, Phases] | None = None,
+) -> Path:
     """Fig. 8: ``rho(last, j) - rho0`` [m] for every obstacle j, gradient descent.
 
     Args:
         path: Output PNG.
         result: The gradient-descent run.
         influence: ``rho1 - rho0`` [m] to mark where repulsion starts; None omits it.
+        windows: As for :func:`fig3_joints_newton`.
 
     Returns:
         ``path``.
     """
     return _fig_last_link(
-        path, result, "Test 1: last link to each obstacle, gradient descent", influence
+        path, result, "Test 1: last link to each obstacle, gradient descent", "gd",
+        influence, windows,
     )
 
 
@@ -729,7 +900,7 @@ def fig_test2_side_by_side(
     keys = list(results)
     n = len(keys)
     aspect = (limits[1][1] - limits[1][0]) / (limits[0][1] - limits[0][0])
-    fig = Figure(figsize=(3.2 * n, 3.2 * aspect + 0.9), dpi=dpi, layout="constrained")
+    fig = Figure(figsize=(3.2 * n, 3.2 * aspect + 1.5), dpi=dpi, layout="constrained")
     canvas = FigureCanvasAgg(fig)
     axes = fig.subplots(1, n, sharey=True, squeeze=False)[0]
     arms, traces = [], []
@@ -742,6 +913,13 @@ def fig_test2_side_by_side(
         traces.append(trace)
         ax.label_outer()
         ax.set_title(f"{_method_label(key)}\nIteration: 0", fontsize=9)
+    legend = [
+        *_scene_handles(scene.rho0, scene.rho1, scene.tolerance),
+        Line2D([], [], ls=":", color="0.3", lw=0.9, label="End-effector path"),
+        Line2D([], [], ls="", marker="s", ms=4, color="k", label="Base (joint 1)"),
+    ]
+    fig.legend(handles=legend, loc="outside lower center", ncols=3, fontsize=8,
+               frameon=False)
     canvas.draw()
     fig.set_layout_engine("none")  # freeze the layout so panels never jump between frames
     # Blit: render the static scene once, then only the arms, traces and titles per frame.
@@ -792,20 +970,21 @@ def write_all(
         window: Iterations shown in Figs. 5 and 6.
 
     Returns:
-        The written paths.
+        The written paths. Figs. 3-8 share the phases of both Test 1 runs.
     """
     out = Path(out_dir)
     infl = None if scene1.rho1 is None else scene1.rho1 - scene1.rho0
     n1, g1 = test1["newton"], test1["gd"]
+    w1 = {key: phases(r) for key, r in test1.items()}
     return [
         fig1_sequence(out / "fig1_sequence.png", test2["newton"], scene2),
         fig2_final_configurations(out / "fig2_final_configurations.png", n1, g1, scene1),
-        fig3_joints_newton(out / "fig3_joints_newton.png", n1),
-        fig4_joints_gd(out / "fig4_joints_gd.png", g1),
-        fig5_joint1_newton(out / "fig5_joint1_newton.png", n1, window),
-        fig6_joint1_gd(out / "fig6_joint1_gd.png", g1, window),
-        fig7_last_link_newton(out / "fig7_last_link_newton.png", n1, infl),
-        fig8_last_link_gd(out / "fig8_last_link_gd.png", g1, infl),
+        fig3_joints_newton(out / "fig3_joints_newton.png", n1, w1),
+        fig4_joints_gd(out / "fig4_joints_gd.png", g1, w1),
+        fig5_joint1_newton(out / "fig5_joint1_newton.png", n1, window, w1),
+        fig6_joint1_gd(out / "fig6_joint1_gd.png", g1, window, w1),
+        fig7_last_link_newton(out / "fig7_last_link_newton.png", n1, infl, w1),
+        fig8_last_link_gd(out / "fig8_last_link_gd.png", g1, infl, w1),
         fig9_timeline(out / "fig9_timeline.png", test2, scene2),
         fig_test2_side_by_side(out / "test2_side_by_side.gif", test2, scene2),
     ]

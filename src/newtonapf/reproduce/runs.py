@@ -1,33 +1,33 @@
-"""Runs of the paper's tests with the parameters of :mod:`.config`."""
+"""Runs of the paper's tests, each from its row scene in ``newtonapf/scenes/paper/``."""
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
+from newtonapf.errors import UnknownNameError
 from newtonapf.reproduce import config
-from newtonapf.scene.build import Scene, scene_from_dict
+from newtonapf.scene import Scene, load_scene
 from newtonapf.solver.run import PlanResult, SolverSettings, solve
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
-
 Progress = Callable[[str], None]
+"""Takes one line of progress text."""
+
+PROGRESS_EVERY = 500
+"""Iterations between two progress lines of one run."""
 
 
 @dataclass(frozen=True)
 class Run:
-    """One method on one test.
+    """One row of a test.
 
     Attributes:
         test: ``test1`` or ``test2``.
         label: ``newton``, ``gd``, ``momentum`` or ``safeguarded``.
-        scene: The scene as run (with its repulsion profile).
+        scene: The scene as run (its settings include any override).
         settings: The solver settings used.
         result: The recorded run.
     """
@@ -39,17 +39,77 @@ class Run:
     result: PlanResult
 
 
-def scene_path(test: str) -> Path:
-    """Path of the shipped scene file of ``test``."""
-    return Path(str(resources.files("newtonapf") / "scenes" / config.SCENES[test]))
+def scene_path(test: str, label: str) -> Path:
+    """Path of the shipped scene of one row, e.g. ``.../scenes/paper/test2_gd.toml``.
+
+    Args:
+        test: ``test1`` or ``test2``.
+        label: One of ``config.ROWS[test]``.
+
+    Raises:
+        UnknownNameError: For a test or row that the reproduction does not have.
+    """
+    if test not in config.ROWS:
+        raise UnknownNameError("reproduce.test", test, config.TESTS)
+    if label not in config.ROWS[test]:
+        raise UnknownNameError(f"reproduce.{test}", label, config.ROWS[test])
+    folder = resources.files("newtonapf").joinpath(*config.SCENE_DIR)
+    return Path(str(folder / config.scene_file(test, label)))
 
 
-def load(test: str, profile: str) -> Scene:
-    """The test's scene with the repulsion profile replaced by ``profile``."""
-    path = scene_path(test)
-    data = tomllib.loads(path.read_text())
-    data.setdefault("field", {})["repulsion"] = profile
-    return scene_from_dict(data, source=str(path))
+def load_row(test: str, label: str) -> Scene:
+    """The row's scene, with every setting of the reproduction (see :func:`scene_path`)."""
+    return load_scene(scene_path(test, label))
+
+
+def _reporter(test: str, label: str, progress: Progress) -> Callable[[Any], None]:
+    """A solver progress callback that passes one line every :data:`PROGRESS_EVERY` steps.
+
+    The solver calls it with a progress report (``report.iteration``, ``report.error``
+    [m], among others) about every 0.1 s; only the first report past each multiple of
+    :data:`PROGRESS_EVERY` iterations becomes a line.
+    """
+    last = [0]
+
+    def report(r: Any) -> None:
+        block = int(r.iteration) // PROGRESS_EVERY
+        if block > last[0]:
+            last[0] = block
+            progress(f"{test} {label}: iteration {r.iteration}, error {r.error:.4f} m")
+
+    return report
+
+
+def run_row(
+    test: str,
+    label: str,
+    max_iterations: int | None = None,
+    alpha: float | None = None,
+    progress: Progress | None = None,
+) -> Run:
+    """Solve one row as its scene file says, optionally capped or with another alpha.
+
+    Args:
+        test: ``test1`` or ``test2``.
+        label: One of ``config.ROWS[test]``.
+        max_iterations: Replaces the file's ``solver.max_iterations`` (quick mode).
+        alpha: Replaces the file's ``solver.alpha`` [rad] (the alpha search).
+        progress: Called with one line of text now and then.
+
+    Returns:
+        The run.
+    """
+    scene = load_row(test, label)
+    overrides: dict[str, Any] = {}
+    if max_iterations is not None:
+        overrides["max_iterations"] = max_iterations
+    if alpha is not None:
+        overrides["alpha"] = alpha
+    if overrides:
+        scene = scene.with_overrides(**overrides)
+    callback = None if progress is None else _reporter(test, label, progress)
+    result = solve(scene.problem, scene.q0, scene.settings, progress=callback)
+    return Run(test, label, scene, scene.settings, result)
 
 
 def run_paper(
@@ -59,35 +119,8 @@ def run_paper(
     max_iterations: int | None = None,
     progress: Progress | None = None,
 ) -> Run:
-    """A paper-step run (eqs. 7-9) of ``method`` with fixed step ``alpha`` [rad]."""
-    scene = load(test, config.PAPER_PROFILE)
-    settings = SolverSettings(
-        method=method,
-        step="paper",
-        alpha=alpha,
-        tolerance=scene.settings.tolerance,
-        max_iterations=max_iterations or config.MAX_ITERATIONS[test],
-        stall_window=config.STALL_WINDOW,
-    )
-    report = None
-    if progress is not None:
+    """A paper-step run (eqs. 7-9) of ``method`` with the fixed step ``alpha`` [rad].
 
-        def report(it: int, err: float) -> None:
-            progress(f"{test} {method}: iteration {it}, error {err:.4f} m")
-
-    result = solve(scene.problem, scene.q0, settings, progress=report)
-    return Run(test, method, scene, settings, result)
-
-
-def run_safeguarded(max_iterations: int | None = None) -> Run:
-    """Test 2 with the default safeguarded Newton, run on past the tolerance to settle."""
-    scene = load("test2", config.SAFEGUARDED_PROFILE)
-    settings = SolverSettings(
-        method="newton",
-        step="safeguarded",
-        tolerance=scene.settings.tolerance,
-        max_iterations=max_iterations or config.SETTLE_LIMIT,
-        stop_at_goal=False,
-    )
-    result = solve(scene.problem, scene.q0, settings)
-    return Run("test2", "safeguarded", scene, settings, result)
+    Every other setting is the row's scene file's.
+    """
+    return run_row(test, method, max_iterations, alpha, progress)

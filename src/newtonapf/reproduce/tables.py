@@ -38,16 +38,31 @@ def _order(paper: Mapping[str, Any], ours: Mapping[str, Any]) -> list[str]:
     return [*paper, *(k for k in ours if k not in paper)]
 
 
+def _format(value: Any) -> str:
+    """A number as ``%g``; anything else as ``str``."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return f"{value:g}"
+    return str(value)
+
+
 def parameter_line(params: Mapping[str, Any] | None) -> str:
     """``Parameters: k_att=1, k_rep=0.0025, ...`` (numbers as ``%g``), or ``""``.
 
+    A value that is itself a mapping, such as one alpha per method, becomes one entry
+    per key: ``alpha[newton]=0.028284, alpha[gd]=0.014142``.
+
     Args:
-        params: Name to value; values may be strings that carry their own units.
+        params: Name to value; values may be strings that carry their own units, or
+            mappings of such values.
     """
     if not params:
         return ""
-    parts = [f"{k}={v:g}" if isinstance(v, (int, float)) and not isinstance(v, bool)
-             else f"{k}={v}" for k, v in params.items()]
+    parts = []
+    for k, v in params.items():
+        if isinstance(v, Mapping):
+            parts += [f"{k}[{sub}]={_format(x)}" for sub, x in v.items()]
+        else:
+            parts.append(f"{k}={_format(v)}")
     return "Parameters: " + ", ".join(parts)
 
 
