@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conftest import build_problem
 from newtonapf.control import Controller, default_velocity_limits
 from newtonapf.control.motion import ConstantVelocity, WorldMotion
 from newtonapf.control.simulate import simulate, simulation_summary, write_simulation_csv
@@ -13,8 +14,6 @@ from newtonapf.errors import InputError
 from newtonapf.kinematics import PlanarChain
 from newtonapf.scene import load_scene
 from newtonapf.solver.newton import Damping, newton_step
-
-from conftest import build_problem
 
 
 @pytest.fixture

@@ -1,8 +1,10 @@
 """The ``newtonapf`` command: plan a scene, or reproduce the paper's results.
 
-Exit codes: 0 success (``plan``: the goal was reached), 1 ``plan`` did not reach the goal,
-2 bad input (one line on stderr: ``newtonapf: error: <message>``). Any other exception is a
-bug and keeps its traceback.
+Exit codes: 0 success (``plan``: the goal was reached), 1 ``plan`` did not reach the goal
+(including a run that ended in a numerical failure), 2 bad input (one line on stderr:
+``newtonapf: error: <message>``), 130 interrupted by Ctrl-C (SIGINT), 143 by SIGTERM.
+An interrupted ``plan`` still writes its partial trajectory and summary (``reason =
+"interrupted"``). Any other exception is a bug and keeps its traceback.
 """
 
 from __future__ import annotations
@@ -10,19 +12,42 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
+import signal
 import sys
-from collections.abc import Sequence
+import time
+import warnings
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
+from types import FrameType
 from typing import Any, NoReturn
+
+import numpy as np
 
 from newtonapf import __version__
 from newtonapf.errors import NewtonAPFError
+from newtonapf.problem import Problem
+from newtonapf.progress import TerminalProgress, wants_progress
 from newtonapf.scene import load_scene
-from newtonapf.solver import solve
+from newtonapf.solver import newton_step, solve
 from newtonapf.solver.policies import METHODS, POLICIES
+from newtonapf.solver.run import SolverSettings, default_damping
 from newtonapf.summary import summarize, write_trajectory_csv
 
 PROG = "newtonapf"
+
+EXIT_SIGINT = 128 + signal.SIGINT
+"""Exit code of a run ended by Ctrl-C (130)."""
+
+EXIT_SIGTERM = 128 + signal.SIGTERM
+"""Exit code of a run ended by SIGTERM (143)."""
+
+SLOW_RUN = 60.0
+"""Estimated run time [s] beyond which ``plan`` says so before solving."""
+
+SLOW_ITERATION = 1.0
+"""Estimated time of one iteration [s] beyond which ``plan`` says so before solving."""
 
 
 class CommandError(Exception):
@@ -35,6 +60,14 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         """Raise instead of printing the usage block and exiting."""
         raise CommandError(f"{message} (see '{self.prog} --help')")
+
+
+def _add_progress_flags(parser: argparse.ArgumentParser) -> None:
+    shown = parser.add_mutually_exclusive_group()
+    shown.add_argument("--progress", action="store_true",
+                       help="show progress on stderr even when it is not a terminal")
+    shown.add_argument("--quiet", action="store_true",
+                       help="no progress and no notes on stderr (errors still show)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -56,6 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--json", type=Path, metavar="SUMMARY.json",
                       help="write the run summary as JSON")
     plan.add_argument("--plot", type=Path, metavar="DIR", help="write figures to DIR")
+    _add_progress_flags(plan)
 
     rep = sub.add_parser(
         "reproduce", help="rerun the paper's tests",
@@ -64,6 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", type=Path, default=Path("reproduction"), metavar="DIR",
                      help="output folder (default: reproduction)")
     rep.add_argument("--quick", action="store_true", help="a short run, for a smoke test")
+    _add_progress_flags(rep)
     return parser
 
 
@@ -78,23 +113,170 @@ def _optional(module: str, attr: str, what: str) -> Any:
     return found
 
 
+class _Signals:
+    """While active, SIGTERM raises KeyboardInterrupt like Ctrl-C; remembers which came.
+
+    The solver ends a run cleanly on KeyboardInterrupt, so both signals end it the same
+    way; the exit code then tells them apart.
+    """
+
+    def __init__(self) -> None:
+        self.received: int | None = None
+        self._saved: dict[int, Any] = {}
+
+    def __enter__(self) -> _Signals:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self._saved[sig] = signal.signal(sig, self._handle)
+            except ValueError:  # not the main thread: leave the handlers alone
+                break
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, old in self._saved.items():
+            signal.signal(sig, old)
+        self._saved.clear()
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        self.received = signum
+        raise KeyboardInterrupt
+
+    @property
+    def exit_code(self) -> int:
+        """130 for SIGINT (or an interrupt that came another way), 143 for SIGTERM."""
+        return EXIT_SIGTERM if self.received == signal.SIGTERM else EXIT_SIGINT
+
+    @property
+    def name(self) -> str:
+        """``SIGTERM`` or ``SIGINT``, for the one line an interrupt prints."""
+        return "SIGTERM" if self.received == signal.SIGTERM else "SIGINT"
+
+
+@contextmanager
+def _quiet_numerics() -> Iterator[None]:
+    """NumPy's floating-point warnings never reach the terminal.
+
+    Non-finite values are the solver's to detect (it ends the run as
+    ``numerical_error``); a RuntimeWarning on top of that only adds noise.
+    """
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.filterwarnings("ignore", module=r"numpy(\.|$)")
+        yield
+
+
+def _check_output_file(flag: str, path: Path) -> None:
+    """Refuse, before solving, an output file that cannot be written."""
+    if path.is_dir():
+        raise CommandError(f"{flag} {path}: is a directory, expected a file name")
+    folder = path.parent
+    if not folder.is_dir():
+        raise CommandError(f"{flag} {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise CommandError(f"{flag} {path}: permission denied")
+
+
+def _check_output_dir(flag: str, path: Path) -> None:
+    """Refuse, before solving, an output folder that cannot be made or written."""
+    if path.exists() and not path.is_dir():
+        raise CommandError(f"{flag} {path}: exists and is not a directory")
+    existing = path
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise CommandError(f"{flag} {path}: {existing} is not a directory")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise CommandError(f"{flag} {path}: permission denied")
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Refuse bad ``--out``, ``--json`` and ``--plot`` paths before anything is solved."""
+    files = [(flag, p) for flag, p in (("--out", args.out), ("--json", args.json)) if p]
+    for flag, p in files:
+        _check_output_file(flag, p)
+    if len(files) == 2 and files[0][1].resolve() == files[1][1].resolve():
+        raise CommandError(f"--out and --json name the same file {files[0][1]}")
+    if args.plot is not None:
+        _check_output_dir("--plot", args.plot)
+
+
+def estimate_iteration(
+    problem: Problem, q0: np.ndarray, settings: SolverSettings
+) -> tuple[int, float] | None:
+    """Active pairs at the start, and the time of one iteration there [s].
+
+    One iteration is timed as ``Problem.evaluate`` + ``Problem.model`` + the Newton solve
+    (the model without H for gradient methods); the continuous collision check is left
+    out, so this is a lower bound. A slow first call (compiling, caches) is timed again.
+
+    Returns:
+        (active obstacle + self pairs, seconds per iteration), or None when the model
+        cannot be evaluated there (the solver then reports the failure itself).
+    """
+    newton = settings.method == "newton"
+    damping = settings.damping or default_damping(settings.step)
+
+    def once() -> tuple[int, float]:
+        t0 = time.perf_counter()
+        ev = problem.evaluate(q0)
+        model = problem.model(ev, hessian=newton)
+        if newton:
+            newton_step(model, damping)
+        return len(ev.prox.obstacle) + len(ev.prox.self_contacts), time.perf_counter() - t0
+
+    try:
+        pairs, seconds = once()
+        if seconds > SLOW_ITERATION or seconds * settings.max_iterations > SLOW_RUN:
+            seconds = min(seconds, once()[1])
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError):
+        return None
+    return pairs, seconds
+
+
 def _print_summary(name: str, summary: dict[str, Any]) -> None:
     def fmt(v: float | None, unit: str, scale: float = 1.0) -> str:
         return "n/a" if v is None else f"{v * scale:.4g} {unit}"
 
     state = "converged" if summary["converged"] else "did not converge"
     print(f"{name}: {state} ({summary['reason']}) after {summary['iterations']} iterations")
+    if summary.get("stall_cause") is not None:
+        where = f" ({summary['stall_obstacle']})" if summary.get("stall_obstacle") else ""
+        print(f"  stalled by      {summary['stall_cause']}{where}")
     print(f"  final error     {fmt(summary['final_error'], 'm')}")
     if summary.get("final_orientation_error") is not None:
         print(f"  orientation     {fmt(summary['final_orientation_error'], 'rad')}")
-    print(f"  min clearance   {fmt(summary['min_clearance'], 'm')}")
+    pair = summary.get("min_clearance_pair")
+    at = f" ({pair}, iteration {summary['min_clearance_iteration']})" if pair else ""
+    print(f"  min clearance   {fmt(summary['min_clearance'], 'm')}{at}")
     if summary.get("joint_limit_margin") is not None:
         print(f"  joint margin    {fmt(summary['joint_limit_margin'], 'rad')}")
     print(f"  time/iteration  {fmt(summary['seconds_per_iteration'], 'ms', 1e3)}")
 
 
-def cmd_plan(args: argparse.Namespace) -> int:
-    """Load, override, solve, report; 0 when the goal was reached, else 1."""
+def _duration(seconds: float) -> str:
+    """A wall time for people: ``12 ms``, ``3.4 s``, ``12 min``, ``5.6 h``."""
+    if seconds < 1.0:
+        return f"{seconds * 1e3:.2g} ms"
+    if seconds < 120.0:
+        return f"{seconds:.2g} s"
+    if seconds < 7200.0:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.3g} h"
+
+
+def _note(args: argparse.Namespace, text: str) -> None:
+    """One line on stderr, unless ``--quiet``."""
+    if not args.quiet:
+        print(f"{PROG}: {text}", file=sys.stderr, flush=True)
+
+
+def cmd_plan(args: argparse.Namespace, signals: _Signals) -> int:
+    """Check outputs, load, override, solve, report.
+
+    Returns:
+        0 when the goal was reached, 1 when not, 130/143 when interrupted.
+    """
+    check_outputs(args)
     # Fail before the solve, not after it, when plotting is unavailable.
     plot_run = _optional("newtonapf.plotting", "plot_run", "--plot") if args.plot else None
     scene = load_scene(args.scene)
@@ -102,27 +284,52 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if args.max_iterations is not None:
         overrides["max_iterations"] = args.max_iterations
     scene = scene.with_overrides(method=args.method, step=args.step, **overrides)
-    result = solve(scene.problem, scene.q0, scene.settings)
-    summary = summarize(result, scene.problem, scene.settings)
+    problem, settings = scene.problem, scene.settings
+    problem.check_start(scene.q0)
+    estimate = estimate_iteration(problem, scene.q0, settings)
+    if estimate is not None:
+        pairs, seconds = estimate
+        total = seconds * settings.max_iterations
+        if seconds > SLOW_ITERATION or total > SLOW_RUN:
+            _note(args, f"{pairs} active pairs at the start, about {_duration(seconds)} per "
+                        f"iteration: up to {_duration(total)} for {settings.max_iterations} "
+                        "iterations (Ctrl-C stops and keeps the run so far)")
+    shown = wants_progress(args.progress, args.quiet)
+    with TerminalProgress(shown, settings.max_iterations, scene.name) as progress:
+        result = solve(problem, scene.q0, settings, progress if shown else None)
+    summary = summarize(result, problem, settings)
     if args.out is not None:
         write_trajectory_csv(args.out, result)
     if args.json is not None:
         doc = {"scene": scene.name, "path": str(args.scene), **summary}
         args.json.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
-    if plot_run is not None:
+    if plot_run is not None and result.reason != "interrupted":
         plot_run(scene, result, args.plot)
     _print_summary(scene.name, summary)
+    if result.reason == "interrupted":
+        return signals.exit_code
     return 0 if result.converged else 1
 
 
-def cmd_reproduce(args: argparse.Namespace) -> int:
-    """Hand over to :func:`newtonapf.reproduce.run`; its int result, if any, is the code."""
+def cmd_reproduce(args: argparse.Namespace, signals: _Signals) -> int:
+    """Hand over to :func:`newtonapf.reproduce.run`; its int result, if any, is the code.
+
+    Its progress lines go through the terminal reporter. An interrupt that a run inside
+    it absorbed (the solver ends a run cleanly on one) is raised again at its next
+    progress line, so the whole command stops.
+    """
     run = _optional("newtonapf.reproduce", "run", "reproduce")
+    shown = wants_progress(args.progress, args.quiet)
+    with TerminalProgress(shown) as progress:
 
-    def progress(*parts: Any) -> None:
-        print(" ".join(str(p) for p in parts), file=sys.stderr, flush=True)
+        def say(*parts: Any) -> None:
+            if signals.received is not None:
+                raise KeyboardInterrupt
+            progress.line(" ".join(str(p) for p in parts))
 
-    out = run(args.out, args.quick, progress)
+        out = run(args.out, args.quick, say)
+    if signals.received is not None:
+        raise KeyboardInterrupt
     return out if isinstance(out, int) and not isinstance(out, bool) else 0
 
 
@@ -132,16 +339,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     Args:
         argv: Arguments without the program name; ``sys.argv[1:]`` when None.
     """
-    try:
-        args = build_parser().parse_args(argv)
-        if args.command == "plan":
-            return cmd_plan(args)
-        return cmd_reproduce(args)
-    except (NewtonAPFError, CommandError) as e:
-        message = str(e)
-    except OSError as e:  # Writing an output file, or a plugin reading one.
-        where = f"{e.filename}: " if e.filename else ""
-        message = f"{where}{e.strerror or e}"
+    with _Signals() as signals:
+        try:
+            with _quiet_numerics():
+                args = build_parser().parse_args(argv)
+                if args.command == "plan":
+                    return cmd_plan(args, signals)
+                return cmd_reproduce(args, signals)
+        except KeyboardInterrupt:
+            print(f"{PROG}: interrupted ({signals.name})", file=sys.stderr)
+            return signals.exit_code
+        except (NewtonAPFError, CommandError) as e:
+            message = str(e)
+        except OSError as e:  # Writing an output file, or a plugin reading one.
+            where = f"{e.filename}: " if e.filename else ""
+            message = f"{where}{e.strerror or e}"
     print(f"{PROG}: error: {' '.join(message.split())}", file=sys.stderr)
     return 2
 
