@@ -200,19 +200,32 @@ def test_plan_paper_test2_with_defaults(tmp_path: Path) -> None:
     assert start == [math.pi / 2] + [0.0] * 14  # exactly, not approximately
 
 
-def test_unreachable_goal_exits_1_with_the_reason(
+def test_provably_unreachable_goal_exits_2_naming_the_key(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     d = base_scene()
     d["goal"]["position"] = [10.0, 0.0]  # the arm is 3 m long
     path = write_scene(tmp_path / "far.toml", d)
+    out_csv = tmp_path / "t.csv"
+    assert main(["plan", str(path), "--out", str(out_csv)]) == 2
+    captured = capsys.readouterr()
+    assert_one_line_error(captured.err, "newtonapf: error: goal.position: ", "out of reach",
+                          "reach of 3 m")
+    assert captured.out == "" and not out_csv.exists()
+
+
+def test_goal_a_run_fails_to_reach_exits_1_with_the_reason(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Reachable, but not in 5 iterations: exit 1 stays for goals a run fails to reach.
+    path = write_scene(tmp_path / "short.toml", base_scene())
     summ = tmp_path / "s.json"
-    assert main(["plan", str(path), "--max-iterations", "60", "--json", str(summ)]) == 1
+    assert main(["plan", str(path), "--max-iterations", "5", "--json", str(summ)]) == 1
     out = capsys.readouterr().out
     doc = json.loads(summ.read_text())
-    assert doc["converged"] is False
+    assert doc["converged"] is False and doc["reason"] == "max_iterations"
     assert f"did not converge ({doc['reason']})" in out
-    assert doc["final_error"] > 6.9
+    assert doc["final_error"] > 0.5
 
 
 def test_overrides_gd_paper(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -271,7 +284,8 @@ def test_reproduce_hands_over(
     fake = types.ModuleType("newtonapf.reproduce")
     fake.run = run
     monkeypatch.setitem(sys.modules, "newtonapf.reproduce", fake)
-    assert main(["reproduce", "--quick", "--out", str(tmp_path)]) == 0
+    # Progress lines show when asked for: stderr is not a terminal here.
+    assert main(["reproduce", "--quick", "--out", str(tmp_path), "--progress"]) == 0
     assert main(["reproduce"]) == 0
     assert calls == [(tmp_path, True), (Path("reproduction"), False)]
     assert "test2: done" in capsys.readouterr().err

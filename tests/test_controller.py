@@ -189,9 +189,32 @@ def test_simulate_moves_the_obstacles_by_the_motion(test2):
 def test_interrupt_keeps_the_ticks_so_far(test2):
     c = Controller(test2.problem, rate=1000.0)
 
-    def stop(t, err, clr):
+    seen = []
+
+    def stop(report):
+        seen.append(report.iteration)
         raise KeyboardInterrupt
 
-    res = simulate(test2.problem, test2.q0, c, duration=5.0, progress=stop)
+    res = simulate(test2.problem, test2.q0, c, duration=50.0, progress=stop)
     assert res.reason == "interrupted"
-    assert res.ticks == 1000 and res.q.shape[0] == 1001
+    # Every command applied before the interrupt is kept, with the state it led to.
+    assert res.ticks == seen[0] and res.q.shape[0] == seen[0] + 1
+    np.testing.assert_allclose(res.q[-1], res.q[-2] + res.qdot[-1] * c.dt)
+
+
+def test_set_goal_retargets_the_controller(test2):
+    problem = test2.problem
+    c = Controller(problem, rate=500.0)
+    res = simulate(problem, test2.q0, c, duration=20.0, tolerance=0.02)
+    assert res.converged
+    problem.set_goal(np.array([0.0, 2.8]))
+    q = res.q[-1]
+    res2 = simulate(problem, q, c, duration=20.0, tolerance=0.02)
+    assert res2.converged
+    np.testing.assert_allclose(problem.goal_error(problem.evaluate(res2.q[-1]).state)[0],
+                               res2.error[-1])
+    assert np.linalg.norm(problem.robot.state(res2.q[-1]).p_world_ee - [0.0, 2.8]) < 0.02
+    with pytest.raises(InputError, match="goal.position"):
+        problem.set_goal(np.array([0.1, np.nan]))
+    with pytest.raises(InputError, match="goal.orientation"):
+        problem.set_goal(orientation=np.array([1.0, 0, 0, 0]))

@@ -445,12 +445,13 @@ def test_registered_robot_type_is_dispatched(monkeypatch: pytest.MonkeyPatch) ->
 
     def build_short(t, key, directory):
         calls.append((key, directory))
-        return build_planar({**t, "type": "planar", "link_length": 0.1}, key, directory)
+        # 4 x 0.2 m still reaches the goal, 0.71 m away (a shorter arm is refused up front).
+        return build_planar({**t, "type": "planar", "link_length": 0.2}, key, directory)
 
     monkeypatch.setitem(ROBOT_TYPES, "short", build_short)
     scene = scene_from_dict(edit(MINIMAL, ("robot", "type"), "short"))
     assert calls == [("robot", Path.cwd())]
-    np.testing.assert_array_equal(scene.problem.robot.link_lengths, np.full(4, 0.1))
+    np.testing.assert_array_equal(scene.problem.robot.link_lengths, np.full(4, 0.2))
     # Unknown types list every registered one.
     with pytest.raises(UnknownNameError, match="planar, short"):
         scene_from_dict(edit(MINIMAL, ("robot", "type"), "long"))

@@ -399,14 +399,20 @@ def test_mesh_relative_to_the_scene_measures_like_the_same_box(tmp_path: Path) -
 def test_min_clearance_covers_self_collision_pairs() -> None:
     # Without the scene's allowed pairs, iiwa's base and link-2 covers (always within
     # 0.019 m of each other) are the nearest pair of the run.
+    # With no obstacles, the summary's exact minimum must be a self pair's, measured
+    # exactly (no broad-phase bound) at the iterate where it occurs.
     d = read_toml(SCENES / "iiwa_spheres.toml")
     d["robot"]["allowed_collisions"] = []
+    d.pop("obstacles", None)
     d["solver"] = {"max_iterations": 3}
     scene = scene_from_dict(d)
-    result = solve(scene.problem, scene.q0, scene.settings)
-    summary = summarize(result, scene.problem, scene.settings)
-    assert result.clearance_self.min() < result.clearance_links.min()
-    assert summary["min_clearance"] == pytest.approx(result.clearance_self.min())
+    p = scene.problem
+    result = solve(p, scene.q0, scene.settings)
+    summary = summarize(result, p, scene.settings)
+    exact = min(float(np.min(p.world.proximity(p.robot.state(q), np.inf, np.inf).self_rho))
+                for q in result.q) - p.self_rho0
+    assert summary["min_clearance"] == pytest.approx(exact, abs=1e-12)
+    assert "obstacles[" not in summary["min_clearance_pair"]
     assert summary["final_orientation_error"] is None
     assert summary["parameters"]["k_ori"] is None
 

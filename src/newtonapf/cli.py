@@ -1,10 +1,11 @@
-"""The ``newtonapf`` command: plan a scene, or reproduce the paper's results.
+"""The ``newtonapf`` command: plan a scene, simulate its controller, or reproduce the paper.
 
-Exit codes: 0 success (``plan``: the goal was reached), 1 ``plan`` did not reach the goal
-(including a run that ended in a numerical failure), 2 bad input (one line on stderr:
-``newtonapf: error: <message>``), 130 interrupted by Ctrl-C (SIGINT), 143 by SIGTERM.
-An interrupted ``plan`` still writes its partial trajectory and summary (``reason =
-"interrupted"``). Any other exception is a bug and keeps its traceback.
+Exit codes: 0 success (``plan``: the goal was reached; ``simulate``: reached with no
+violation), 1 not (including a run that ended in a numerical failure), 2 bad input (one
+line on stderr: ``newtonapf: error: <message>``), 130 interrupted by Ctrl-C (SIGINT),
+143 by SIGTERM. An interrupted ``plan`` or ``simulate`` still writes its partial
+trajectory and summary (``reason = "interrupted"``). Any other exception is a bug and
+keeps its traceback.
 """
 
 from __future__ import annotations
@@ -90,6 +91,24 @@ def build_parser() -> argparse.ArgumentParser:
                       help="write the run summary as JSON")
     plan.add_argument("--plot", type=Path, metavar="DIR", help="write figures to DIR")
     _add_progress_flags(plan)
+
+    sim = sub.add_parser(
+        "simulate", help="run the real-time controller in simulated time",
+        description="Step the controller in simulated time; obstacles move by the scene.",
+    )
+    sim.add_argument("scene", type=Path, help="scene file (.toml)")
+    sim.add_argument("--rate", type=float, metavar="HZ", help="override control.rate")
+    sim.add_argument("--duration", type=float, metavar="S", help="override control.duration")
+    sim.add_argument("--max-joint-velocity", type=float, metavar="V",
+                     help="override control.max_joint_velocity [rad/s]")
+    sim.add_argument("--hold", action="store_true", default=None,
+                     help="keep running after the goal, holding it (control.hold)")
+    sim.add_argument("--method", choices=METHODS, help="override solver.method")
+    sim.add_argument("--out", type=Path, metavar="TRAJ.csv",
+                     help="write t,q1..qN, one row per tick, as CSV")
+    sim.add_argument("--json", type=Path, metavar="SUMMARY.json",
+                     help="write the run summary as JSON")
+    _add_progress_flags(sim)
 
     rep = sub.add_parser(
         "reproduce", help="rerun the paper's tests",
@@ -311,6 +330,71 @@ def cmd_plan(args: argparse.Namespace, signals: _Signals) -> int:
     return 0 if result.converged else 1
 
 
+def _print_simulation(name: str, s: dict[str, Any]) -> None:
+    def fmt(v: float | None, unit: str, scale: float = 1.0) -> str:
+        return "n/a" if v is None else f"{v * scale:.4g} {unit}"
+
+    state = "reached the goal" if s["converged"] else "did not reach the goal"
+    print(f"{name}: {state} ({s['reason']}) after {s['ticks']} ticks at {s['rate']:g} Hz")
+    print(f"  time to goal    {fmt(s['time_to_goal'], 's')}")
+    print(f"  final error     {fmt(s['final_error'], 'm')}")
+    if s.get("final_orientation_error") is not None:
+        print(f"  orientation     {fmt(s['final_orientation_error'], 'rad')}")
+    print(f"  min clearance   {fmt(s['min_clearance'], 'm')}")
+    print(f"  violations      {s['violations']}, recoveries {s['recoveries']}")
+    lat = s["latency_us"]
+    print(f"  latency         p50 {fmt(lat['p50'], 'us')}, p99 {fmt(lat['p99'], 'us')}, "
+          f"deadline misses {s['deadline_misses']}")
+
+
+def cmd_simulate(args: argparse.Namespace, signals: _Signals) -> int:
+    """Check outputs, load, step the controller in simulated time, report.
+
+    Returns:
+        0 when the goal was reached with no violation, 1 when not, 130/143 when
+        interrupted.
+    """
+    from newtonapf.control import Controller
+    from newtonapf.control.simulate import simulate, simulation_summary, write_simulation_csv
+
+    args.plot = None
+    check_outputs(args)
+    for flag, v in (("--rate", args.rate), ("--duration", args.duration),
+                    ("--max-joint-velocity", args.max_joint_velocity)):
+        if v is not None and not (np.isfinite(v) and v > 0):
+            raise CommandError(f"{flag}: must be a finite number > 0, got {v}")
+    scene = load_scene(args.scene)
+    control = scene.control
+    rate = args.rate or control.rate
+    duration = args.duration or control.duration
+    vmax = args.max_joint_velocity or control.max_joint_velocity
+    hold = control.hold if args.hold is None else args.hold
+    method = args.method or scene.settings.method
+    problem = scene.problem
+    controller = Controller(problem, rate=rate, max_joint_velocity=vmax, method=method,
+                            max_joint_acceleration=control.max_joint_acceleration,
+                            beta=scene.settings.beta)
+    shown = wants_progress(args.progress, args.quiet)
+    ticks = int(duration * rate)
+    with TerminalProgress(shown, ticks, scene.name) as progress:
+        result = simulate(
+            problem, scene.q0, controller, motion=scene.motion, duration=duration, hold=hold,
+            tolerance=scene.settings.tolerance,
+            orientation_tolerance=scene.settings.orientation_tolerance,
+            progress=progress if shown else None,
+        )
+    summary = simulation_summary(result)
+    if args.out is not None:
+        write_simulation_csv(args.out, result)
+    if args.json is not None:
+        doc = {"scene": scene.name, "path": str(args.scene), "method": method, **summary}
+        args.json.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    _print_simulation(scene.name, summary)
+    if result.reason == "interrupted":
+        return signals.exit_code
+    return 0 if result.converged and result.violations == 0 else 1
+
+
 def cmd_reproduce(args: argparse.Namespace, signals: _Signals) -> int:
     """Hand over to :func:`newtonapf.reproduce.run`; its int result, if any, is the code.
 
@@ -345,6 +429,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 args = build_parser().parse_args(argv)
                 if args.command == "plan":
                     return cmd_plan(args, signals)
+                if args.command == "simulate":
+                    return cmd_simulate(args, signals)
                 return cmd_reproduce(args, signals)
         except KeyboardInterrupt:
             print(f"{PROG}: interrupted ({signals.name})", file=sys.stderr)

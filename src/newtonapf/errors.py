@@ -6,7 +6,8 @@ to surface as a traceback.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import contextlib
+from collections.abc import Iterable, Iterator, Mapping
 
 
 class NewtonAPFError(Exception):
@@ -25,6 +26,14 @@ class InputError(NewtonAPFError, ValueError):
         self.field = field
         self.reason = reason
         super().__init__(f"{field}: {reason}")
+
+    def rekey(self, field: str) -> None:
+        """Name the offending key ``field`` instead (the message follows)."""
+        self.field = field
+        self.args = (f"{field}: {self.reason}",)
+
+    def __str__(self) -> str:
+        return f"{self.field}: {self.reason}"
 
 
 class UnknownNameError(InputError, KeyError):
@@ -56,3 +65,53 @@ class CollisionAtStartError(InputError):
     def __init__(self, field: str, reason: str, clearance: float) -> None:
         self.clearance = clearance
         super().__init__(field, reason)
+
+
+def _renamed(field: str, names: Mapping[str, str]) -> str | None:
+    """``field`` with its longest key in ``names`` replaced, or None when none matches.
+
+    A key matches the field itself, or a prefix of it followed by ``.`` or ``[``. A field
+    already under the replacement (``obstacles[6].file`` for ``obstacles`` ->
+    ``obstacles[6]``) is left alone, so that renaming twice changes nothing.
+    """
+    def under(key: str) -> bool:
+        return field == key or field.startswith((key + ".", key + "["))
+
+    best = None
+    for old in names:
+        if under(old) and (best is None or len(old) > len(best)):
+            best = old
+    if best is None or under(names[best]):  # already named by the scene: keep it
+        return None
+    return names[best] + field[len(best):]
+
+
+@contextlib.contextmanager
+def keyed(names: Mapping[str, str]) -> Iterator[None]:
+    """Re-raise the :class:`InputError` of a constructor under the scene key it came from.
+
+    Every constructor checks its own arguments once and names them by a default key
+    (``robot.link_length``, ``goal.position``, ``obstacles.normal``, a
+    :class:`~newtonapf.fields.barrier.Barrier`'s ``<name>.gain``). The scene layer does
+    not repeat those rules; it builds the object inside ``keyed`` with a map from default
+    keys to its own, and the error names the key the user wrote:
+
+    >>> from newtonapf.fields.barrier import Barrier
+    >>> with keyed({"field.self_collision.gain": "field.self_collision.k"}):
+    ...     Barrier(0.01, 0.05, -1.0, name="field.self_collision")
+    Traceback (most recent call last):
+    ...
+    newtonapf.errors.InputError: field.self_collision.k: must be > 0, got -1
+
+    Args:
+        names: Default key -> scene key. The longest entry that is the error's key, or a
+            prefix of it followed by ``.`` or ``[`` (``robot`` covers ``robot.lower[2]``),
+            is replaced; errors no entry matches pass unchanged.
+    """
+    try:
+        yield
+    except InputError as err:
+        new = _renamed(err.field, names)
+        if new is not None and new != err.field:
+            err.rekey(new)
+        raise

@@ -15,7 +15,7 @@ from newtonapf.fields.joint_limits import JointLimitRepulsion
 from newtonapf.geometry.proximity import Proximity, World
 from newtonapf.kernels import compile_problem
 from newtonapf.kinematics.base import Robot, RobotState
-from newtonapf.validation import check_problem
+from newtonapf.validation import check_configuration, check_problem, real
 
 
 @dataclass(frozen=True)
@@ -115,8 +115,8 @@ class Problem:
         self.attraction = attraction
         self.goal_fields = [attraction, *goal_fields]
         self.fields = [*self.goal_fields, *fields]
-        self.rho0 = float(rho0)
-        self.self_rho0 = float(self_rho0)
+        self.rho0 = real(rho0, "Problem.rho0", "m", ge=0)
+        self.self_rho0 = real(self_rho0, "Problem.self_rho0", "m", ge=0)
         self.full_hessian = full_hessian
         # Pairs near a forbidden zone need exact distances even with no field asking
         # for them: a broad-phase lower bound must never raise a false alarm.
@@ -146,6 +146,7 @@ class Problem:
         """
         if self._kernel is not None:
             return self._kernel.evaluate(q, value)
+        q = check_configuration(self, q)
         state = self.robot.state(q)
         prox = self.world.proximity(state, self._reach, self._self_reach)
         clearance = Clearance(
@@ -171,6 +172,38 @@ class Problem:
         ang = max((float(f.angle(state)) for f in self.goal_fields[1:] if hasattr(f, "angle")),
                   default=0.0)
         return pos, ang
+
+    def set_goal(
+        self, position: np.ndarray | None = None, orientation: np.ndarray | None = None
+    ) -> None:
+        """Retarget the goal between ticks or solves, without rebuilding anything.
+
+        Args:
+            position: (d,) new goal position of the goal frame [m], or None to keep it.
+            orientation: New goal orientation, a (w, x, y, z) quaternion or a (3, 3)
+                rotation, or None to keep it; only for a problem with an orientation goal.
+
+        Raises:
+            InputError: On a wrong shape or non-finite value, or an orientation for a
+                problem without an orientation goal.
+        """
+        from newtonapf.fields.orientation import OrientationAttraction
+
+        if orientation is not None:
+            fields = [f for f in self.goal_fields if isinstance(f, OrientationAttraction)]
+            if not fields:
+                raise InputError("goal.orientation", "this problem has no orientation goal")
+            rotation = OrientationAttraction(orientation, fields[0].k_ori).R_world_goal
+        if position is not None:
+            p = np.asarray(position, dtype=float)
+            if p.shape != (self.robot.dim,) or not np.all(np.isfinite(p)):
+                raise InputError(
+                    "goal.position", f"must be {self.robot.dim} finite numbers [m]"
+                )
+            self.attraction.goal = p
+        if orientation is not None:
+            for f in fields:
+                f.R_world_goal = rotation
 
     def joint_margins(self, q: np.ndarray) -> np.ndarray:
         """(nq,) distance of each joint to its nearer hard limit [rad]; (0,) without any."""
@@ -199,11 +232,7 @@ class Problem:
             CollisionAtStartError: If any pair is within its forbidden distance or a
                 joint is outside its limits.
         """
-        q = np.asarray(q, dtype=float)
-        if q.shape != (self.nq,):
-            raise InputError("robot.q0", f"has {q.size} angles, expected {self.nq}")
-        if not np.all(np.isfinite(q)):
-            raise InputError("robot.q0", "must be finite numbers [rad]")
+        q = check_configuration(self, q, "robot.q0")
         ev = self.evaluate(q)
         c = ev.clearance
         if c.joints.size and c.joints.min() < 0:
@@ -230,7 +259,7 @@ class Problem:
                 "robot.q0",
                 f"start is in self-collision: {self.robot.link_name(a)} and "
                 f"{self.robot.link_name(b)} are within "
-                f"self_collision.rho0 = {self.self_rho0:.4g} m",
+                f"field.self_collision.rho0 = {self.self_rho0:.4g} m",
                 float(c.self_pairs.min()),
             )
         for f in self.fields:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -14,6 +15,7 @@ import numpy as np
 from newtonapf.control.controller import Controller
 from newtonapf.control.motion import WorldMotion
 from newtonapf.problem import Problem
+from newtonapf.solver.run import PROGRESS_PERIOD, ProgressReport
 
 
 @dataclass(frozen=True)
@@ -73,8 +75,8 @@ class SimulationResult:
         return int(np.count_nonzero(self.latency > 1.0 / self.rate))
 
 
-Progress = Callable[[float, float, float], None]
-"""Called with (time [s], goal error [m], clearance [m]) now and then."""
+Progress = Callable[[ProgressReport], None]
+"""Called with a :class:`~newtonapf.solver.run.ProgressReport` (``iteration`` is the tick)."""
 
 
 def simulate(
@@ -104,7 +106,8 @@ def simulate(
         hold: Go on for the whole duration after reaching the goal, holding it.
         tolerance: Goal tolerance on the position [m].
         orientation_tolerance: Goal tolerance on the orientation [rad].
-        progress: Optional callback, every 1000 ticks.
+        progress: Optional callback, at most every
+            :data:`~newtonapf.solver.run.PROGRESS_PERIOD` seconds of wall time.
 
     Raises:
         CollisionAtStartError: When ``q0`` is in collision with the world at t = 0.
@@ -120,6 +123,7 @@ def simulate(
     has_orientation = len(problem.goal_fields) > 1
     reason, time_to_goal = "duration", None
     tick = 0
+    wall0 = last_report = time.perf_counter()
 
     def record(t: float, ev) -> bool:
         pos, a = problem.goal_error(ev.state)
@@ -156,8 +160,14 @@ def simulate(
                 tick += 1
                 if motion is not None:
                     motion.apply(tick * dt)
-                if progress is not None and tick % 1000 == 0:
-                    progress(tick * dt, err[-1], cl[-1])
+                if progress is not None:
+                    now = time.perf_counter()
+                    if now - last_report >= PROGRESS_PERIOD:
+                        last_report = now
+                        progress(ProgressReport(
+                            tick, err[-1], cl[-1], (now - wall0) / tick,
+                            len(ev.prox.obstacle) + len(ev.prox.self_contacts), now - wall0,
+                        ))
     except KeyboardInterrupt:
         reason = "interrupted"
     # An interrupt can land anywhere in a tick: keep the rows every list has, and the

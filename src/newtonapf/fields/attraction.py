@@ -8,6 +8,7 @@ from newtonapf.errors import InputError
 from newtonapf.fields.field import Field, Terms
 from newtonapf.geometry.proximity import Proximity
 from newtonapf.kinematics.base import RobotState
+from newtonapf.validation import array, real
 
 
 class PositionAttraction(Field):
@@ -19,13 +20,11 @@ class PositionAttraction(Field):
     """
 
     def __init__(self, goal: np.ndarray, k_att: float = 1.0) -> None:
-        goal = np.asarray(goal, dtype=float)
-        if not np.all(np.isfinite(goal)):
-            raise InputError("goal.position", "must be finite numbers [m]")
-        if not (np.isfinite(k_att) and k_att > 0):
-            raise InputError("field.k_att", f"must be a finite number > 0, got {k_att}")
+        goal = array(goal, "goal.position", "m", shape=(None,))
+        if goal.size not in (2, 3):
+            raise InputError("goal.position", f"must be 2 or 3 numbers [m], got {goal.size}")
         self.goal = goal
-        self.k_att = float(k_att)
+        self.k_att = real(k_att, "field.k_att", "J/m^2", gt=0)
 
     def error(self, state: RobotState) -> np.ndarray:
         """(d,) ``x_ef - x_goal`` [m]."""

@@ -16,8 +16,33 @@ from dataclasses import dataclass
 import numpy as np
 
 from newtonapf.errors import InputError, UnknownNameError
+from newtonapf.validation import real
 
 PROFILES = ("paper", "paper_c1", "khatib")
+
+
+def check_band(rho0: float, rho1: float, name: str = "field", unit: str = "") -> None:
+    """The rule on a barrier's distances, ``0 <= rho0 < rho1``, both finite.
+
+    The scene layer checks its tables with this same function (under
+    :func:`newtonapf.errors.keyed`), before the gains that depend on the band are filled.
+
+    Args:
+        rho0: Forbidden distance [m] (or [rad]).
+        rho1: Influence distance [m] (or [rad]).
+        name: Key prefix of the two, e.g. ``"field.self_collision"``.
+        unit: Unit shown in messages.
+
+    Raises:
+        InputError: ``<name>.rho0`` or ``<name>.rho1``.
+    """
+    rho0 = real(rho0, f"{name}.rho0", unit, ge=0)
+    rho1 = real(rho1, f"{name}.rho1", unit)
+    if not rho1 > rho0:
+        u = f" [{unit}]" if unit else ""
+        raise InputError(
+            f"{name}.rho1", f"must be greater than {name}.rho0 = {rho0:g}{u}, got {rho1:g}"
+        )
 
 
 @dataclass(frozen=True)
@@ -39,20 +64,10 @@ class Barrier:
     name: str = "field"
 
     def __post_init__(self) -> None:
-        for key in ("rho0", "rho1", "gain"):
-            v = getattr(self, key)
-            if not np.isfinite(v):
-                raise InputError(f"{self.name}.{key}", f"must be a finite number, got {v}")
-        if self.rho0 < 0:
-            raise InputError(f"{self.name}.rho0", f"must be >= 0, got {self.rho0}")
-        if self.rho1 <= self.rho0:
-            raise InputError(
-                f"{self.name}.rho1", f"must be greater than rho0 = {self.rho0}, got {self.rho1}"
-            )
-        if self.gain <= 0:
-            raise InputError(f"{self.name}.gain", f"must be > 0, got {self.gain}")
-        if self.profile not in PROFILES:
-            raise UnknownNameError(f"{self.name}.repulsion", self.profile, PROFILES)
+        check_band(self.rho0, self.rho1, self.name)
+        real(self.gain, f"{self.name}.gain", gt=0)
+        if not isinstance(self.profile, str) or self.profile not in PROFILES:
+            raise UnknownNameError(f"{self.name}.repulsion", str(self.profile), PROFILES)
 
     def value(self, rho: np.ndarray) -> np.ndarray:
         """u(rho), elementwise; 0 at or beyond rho1 and +inf at or inside rho0."""

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from newtonapf.errors import InputError
 from newtonapf.fields.barrier import Barrier
 from newtonapf.fields.field import Field, Terms
 from newtonapf.geometry.proximity import Proximity
 from newtonapf.kinematics.base import RobotState
+from newtonapf.validation import array
 
 
 class JointLimitRepulsion(Field):
@@ -23,9 +25,20 @@ class JointLimitRepulsion(Field):
     """
 
     def __init__(self, barrier: Barrier, lower: np.ndarray, upper: np.ndarray) -> None:
+        if not isinstance(barrier, Barrier):
+            raise InputError("field.joint_limits", f"needs a Barrier, got {type(barrier).__name__}")
+        lo = array(lower, "robot.lower", "rad", shape=(None,), finite=False)
+        hi = array(upper, "robot.upper", "rad", shape=(lo.size,), finite=False)
+        bad = np.nonzero(~(lo < hi))[0]
+        if bad.size:
+            i = int(bad[0])
+            raise InputError(
+                "robot.lower", f"joint {i + 1}: lower limit {lo[i]:g} must be below upper "
+                f"limit {hi[i]:g} [rad]",
+            )
         self.barrier = barrier
-        self.lower = np.asarray(lower, dtype=float)
-        self.upper = np.asarray(upper, dtype=float)
+        self.lower = lo
+        self.upper = hi
 
     def margins(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """((nq,), (nq,)) distance of q above its lower and below its upper limit [rad]."""

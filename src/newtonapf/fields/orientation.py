@@ -13,6 +13,7 @@ from newtonapf.errors import InputError
 from newtonapf.fields.field import Field, Terms
 from newtonapf.geometry.proximity import Proximity
 from newtonapf.kinematics.base import RobotState
+from newtonapf.validation import array, real
 
 
 def quaternion_to_matrix(wxyz: np.ndarray) -> np.ndarray:
@@ -21,13 +22,15 @@ def quaternion_to_matrix(wxyz: np.ndarray) -> np.ndarray:
     Raises:
         InputError: ``goal.orientation`` on a zero-norm or non-finite quaternion.
     """
-    q = np.asarray(wxyz, dtype=float)
-    if q.shape != (4,) or not np.all(np.isfinite(q)):
-        raise InputError("goal.orientation", "must be 4 finite numbers (w, x, y, z)")
-    n = float(np.linalg.norm(q))
+    try:
+        q = array(wxyz, "goal.orientation", shape=(4,))
+    except InputError:
+        raise InputError("goal.orientation", "must be 4 finite numbers (w, x, y, z)") from None
+    big = float(np.max(np.abs(q)))
+    n = big * float(np.linalg.norm(q / big)) if big > 0 else 0.0  # no overflow
     if n < 1e-12:
         raise InputError("goal.orientation", "quaternion (w, x, y, z) has zero norm")
-    w, x, y, z = q / n
+    w, x, y, z = (q / big) / (n / big)
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
@@ -97,7 +100,7 @@ class OrientationAttraction(Field):
     """
 
     def __init__(self, goal: np.ndarray, k_ori: float = 1.0) -> None:
-        g = np.asarray(goal, dtype=float)
+        g = array(goal, "goal.orientation", finite=False)
         if g.shape == (4,):
             r = quaternion_to_matrix(g)
         elif g.shape == (3, 3):
@@ -113,10 +116,8 @@ class OrientationAttraction(Field):
                 "goal.orientation",
                 f"must be a quaternion (w, x, y, z) or a 3x3 matrix, got shape {g.shape}",
             )
-        if not (np.isfinite(k_ori) and k_ori > 0):
-            raise InputError("field.k_ori", f"must be a finite number > 0, got {k_ori}")
         self.R_world_goal = r
-        self.k_ori = float(k_ori)
+        self.k_ori = real(k_ori, "field.k_ori", "J/rad^2", gt=0)
 
     def error(self, state: RobotState) -> np.ndarray:
         """(3,) ``e = log3(R_world_ee R_goal^T)``, world frame [rad]."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from newtonapf.errors import InputError
 from newtonapf.fields.barrier import Barrier
 from newtonapf.fields.field import Field, Terms, distance_terms
 from newtonapf.geometry.proximity import Proximity
@@ -16,6 +17,8 @@ class ObstacleRepulsion(Field):
     """
 
     def __init__(self, barrier: Barrier) -> None:
+        if not isinstance(barrier, Barrier):
+            raise InputError("field", f"needs a Barrier, got {type(barrier).__name__}")
         self.barrier = barrier
         self.reach = barrier.rho1
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from newtonapf.errors import InputError
 from newtonapf.fields.barrier import Barrier
 from newtonapf.fields.field import Field, Terms, distance_terms
 from newtonapf.geometry.proximity import Proximity
@@ -18,6 +19,8 @@ class SelfCollisionRepulsion(Field):
     """
 
     def __init__(self, barrier: Barrier) -> None:
+        if not isinstance(barrier, Barrier):
+            raise InputError("field", f"needs a Barrier, got {type(barrier).__name__}")
         self.barrier = barrier
         self.self_reach = barrier.rho1
 

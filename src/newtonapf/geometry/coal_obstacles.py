@@ -43,6 +43,7 @@ from newtonapf.errors import InputError
 from newtonapf.geometry.contacts import Contacts
 from newtonapf.geometry.obstacles import ObstacleSet
 from newtonapf.geometry.segments import closest_between_segments
+from newtonapf.validation import array, real
 
 try:
     import coal
@@ -57,7 +58,7 @@ _TINY = 1e-300
 def _rotations(rotations: np.ndarray | None, m: int, field: str) -> np.ndarray:
     if rotations is None:
         return np.broadcast_to(np.eye(3), (m, 3, 3)).copy()
-    r = np.asarray(rotations, dtype=float)
+    r = array(rotations, field, finite=False)
     if r.shape == (3, 3):
         r = np.broadcast_to(r, (m, 3, 3)).copy()
     if r.shape != (m, 3, 3) or not np.all(np.isfinite(r)):
@@ -69,7 +70,7 @@ def _rotations(rotations: np.ndarray | None, m: int, field: str) -> np.ndarray:
 
 
 def _points(x: np.ndarray, m: int | None, field: str) -> np.ndarray:
-    x = np.atleast_2d(np.asarray(x, dtype=float))
+    x = np.atleast_2d(array(x, field, "m", finite=False))
     if x.ndim != 2 or x.shape[1] != 3 or (m is not None and x.shape[0] != m):
         want = "(M, 3)" if m is None else f"({m}, 3)"
         raise InputError(field, f"must have shape {want}, got {x.shape}")
@@ -110,17 +111,15 @@ class _CoalConvexSet(ObstacleSet):
 
     count: int
     exact_margin: float
+    dim = 3
 
     @abstractmethod
     def _setup(self) -> None:
         """Build the coal shapes."""
 
     def _init_common(self, exact_margin: float, field: str) -> None:
-        if not exact_margin >= 0:  # inf: every pair exact
-            raise InputError(
-                f"{field}.exact_margin", f"must be a number >= 0 [m], got {exact_margin}"
-            )
-        self.exact_margin = float(exact_margin)
+        # inf: every pair exact.
+        self.exact_margin = real(exact_margin, f"{field}.exact_margin", "m", ge=0, finite=False)
         self._req = coal.DistanceRequest()
         self._req.gjk_tolerance = 1e-10
         self._res = coal.DistanceResult()
@@ -183,6 +182,19 @@ class _CoalConvexSet(ObstacleSet):
         on_plane = np.abs(np.einsum("kfd,kd->kf", pn, w) - po) < scale[:, None]
         aligned = np.einsum("kfd,kd->kf", pn, n) > 1.0 - 1e-8
         return np.any(on_plane & aligned, axis=1)
+
+    def positions(self) -> np.ndarray:
+        """See :meth:`ObstacleSet.positions`: each obstacle's frame origin."""
+        return np.array(self._t)
+
+    def set_positions(self, positions: np.ndarray) -> None:
+        """See :meth:`ObstacleSet.set_positions`: coal shapes are kept, transforms moved."""
+        delta = np.asarray(positions, dtype=float) - self._t
+        if self._bs_center is not self._t:
+            self._bs_center += delta
+        self._t += delta
+        for tf, t in zip(self._tf, self._t, strict=True):
+            tf.setTranslation(t)
 
     def _pad_planes(self, planes: list[tuple[np.ndarray, np.ndarray]]) -> None:
         f = max((p[0].shape[0] for p in planes), default=0)
@@ -258,13 +270,15 @@ class Boxes(_CoalConvexSet):
     ) -> None:
         c = _points(centers, None, "obstacles.center")
         m = c.shape[0]
-        h = np.asarray(half_extents, dtype=float)
+        h = array(half_extents, "obstacles.half_extents", "m", finite=False)
         h = (
             np.broadcast_to(h, (m, 3)).copy()
-            if h.size in (1, 3)
+            if h.shape in ((), (1,), (3,), (1, 3))
             else _points(h, m, "obstacles.half_extents")
         )
-        if not np.all(np.isfinite(h)) or np.any(h <= 0):
+        with np.errstate(over="ignore"):
+            full = 2.0 * h  # the side lengths coal is given
+        if not np.all(np.isfinite(full)) or np.any(h <= 0):
             raise InputError("obstacles.half_extents", "must be finite and > 0 [m]")
         self.centers = c
         self.half_extents = h
@@ -324,7 +338,10 @@ class Meshes(_CoalConvexSet):
             np.zeros((m, 3)) if positions is None else _points(positions, m, "obstacles.position")
         )
         self.rotations = _rotations(rotations, m, "obstacles.rotation")
-        sc = np.broadcast_to(np.asarray(scale, dtype=float), (3,)).copy()
+        sc = array(scale, "obstacles.scale", finite=False)
+        if sc.shape not in ((), (1,), (3,)):
+            raise InputError("obstacles.scale", f"must be one number or 3, got shape {sc.shape}")
+        sc = np.broadcast_to(sc, (3,)).copy()
         if not np.all(np.isfinite(sc)) or np.any(sc <= 0):
             raise InputError("obstacles.scale", f"must be finite and > 0, got {scale}")
         self.scale = sc
@@ -375,10 +392,15 @@ class Capsules(ObstacleSet):
         InputError: On non-finite values or a negative radius.
     """
 
+    dim = 3
+
     def __init__(self, starts: np.ndarray, ends: np.ndarray, radii: np.ndarray) -> None:
         a = _points(starts, None, "obstacles.start")
         b = _points(ends, a.shape[0], "obstacles.end")
-        r = np.broadcast_to(np.asarray(radii, dtype=float), (a.shape[0],)).copy()
+        r = array(radii, "obstacles.radius", "m", finite=False)
+        if r.shape not in ((), (1,), (a.shape[0],)):
+            raise InputError("obstacles.radius", f"must be one number or {a.shape[0]} [m]")
+        r = np.broadcast_to(r, (a.shape[0],)).copy()
         if not np.all(np.isfinite(r)) or np.any(r < 0):
             raise InputError("obstacles.radius", "must be finite and >= 0 [m]")
         self.starts, self.ends, self.radii = a, b, r
@@ -395,6 +417,16 @@ class Capsules(ObstacleSet):
         s = np.sqrt(np.einsum("pd,pd->p", diff, diff)).reshape(n_l, m)
         rho = s - radii[:, None] - self.radii[None, :]
         return p1.reshape(n_l, m, 3), p2.reshape(n_l, m, 3), s, rho
+
+    def positions(self) -> np.ndarray:
+        """See :meth:`ObstacleSet.positions`: the axis midpoints."""
+        return 0.5 * (self.starts + self.ends)
+
+    def set_positions(self, positions: np.ndarray) -> None:
+        """See :meth:`ObstacleSet.set_positions`: both ends move together."""
+        delta = np.asarray(positions, dtype=float) - 0.5 * (self.starts + self.ends)
+        self.starts += delta
+        self.ends += delta
 
     def distances(self, seg_a, seg_b, radii):
         """See :meth:`ObstacleSet.distances` (exact)."""
@@ -436,6 +468,10 @@ class HalfSpaces(ObstacleSet):
             points.
     """
 
+    movable = False
+
+    dim = 3
+
     def __init__(
         self,
         normals: np.ndarray,
@@ -443,17 +479,21 @@ class HalfSpaces(ObstacleSet):
         points: np.ndarray | None = None,
     ) -> None:
         n = _points(normals, None, "obstacles.normal")
-        norm = np.linalg.norm(n, axis=1)
-        if np.any(norm < 1e-12):
+        big = np.max(np.abs(n), axis=1, keepdims=True)
+        if np.any(big < 1e-12):
             raise InputError("obstacles.normal", "must be a non-zero vector")
-        n = n / norm[:, None]
+        n = n / big  # scaled first: the norm of huge components must not overflow
+        n = n / np.linalg.norm(n, axis=1, keepdims=True)
         m = n.shape[0]
         if (offsets is None) == (points is None):
             raise InputError("obstacles.offset", "give exactly one of offset and point")
         if points is not None:
             d = np.einsum("md,md->m", n, _points(points, m, "obstacles.point"))
         else:
-            d = np.broadcast_to(np.asarray(offsets, dtype=float), (m,)).copy()
+            d = array(offsets, "obstacles.offset", "m", finite=False)
+            if d.shape not in ((), (1,), (m,)):
+                raise InputError("obstacles.offset", f"must be one number or {m} [m]")
+            d = np.broadcast_to(d, (m,)).copy()
             if not np.all(np.isfinite(d)):
                 raise InputError("obstacles.offset", "must be finite numbers [m]")
         self.normals, self.offsets = n, d

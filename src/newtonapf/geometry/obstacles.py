@@ -9,6 +9,7 @@ import numpy as np
 from newtonapf.errors import InputError
 from newtonapf.geometry.contacts import Contacts
 from newtonapf.geometry.segments import project_points_on_segments
+from newtonapf.validation import array
 
 
 class ObstacleSet(ABC):
@@ -16,9 +17,12 @@ class ObstacleSet(ABC):
 
     Attributes:
         count: Number of obstacles M in the group.
+        dim: Workspace dimension, 2 or 3 (checked against the robot's by every
+            :class:`~newtonapf.problem.Problem`); None when a kind does not say.
     """
 
     count: int
+    dim: int | None = None
 
     @abstractmethod
     def distances(self, seg_a: np.ndarray, seg_b: np.ndarray, radii: np.ndarray) -> np.ndarray:
@@ -54,27 +58,56 @@ class ObstacleSet(ABC):
         """
 
 
+    movable: bool = True
+    """Whether :meth:`set_positions` may translate the group."""
+
+    def positions(self) -> np.ndarray:
+        """(M, d) each obstacle's reference point [m].
+
+        The centre of a sphere, circle or box, the midpoint of a capsule's axis, a mesh's
+        ``position``: the point that a scene's ``velocity`` or ``path`` moves.
+        """
+        raise NotImplementedError(f"{type(self).__name__} has no reference points")
+
+    def set_positions(self, positions: np.ndarray) -> None:
+        """Translate every obstacle of the group rigidly, in place, to new reference points.
+
+        Args:
+            positions: (M, d) new reference points [m], in the order of the group.
+        """
+        raise NotImplementedError(f"{type(self).__name__} cannot move")
+
+
 class Spheres(ObstacleSet):
     """Spheres (circles in 2-D), including points of radius 0.
 
     Args:
-        centers: (M, d) centres [m].
-        radii: (M,) radii [m], >= 0.
+        centers: (M, d) centres [m], d = 2 or 3.
+        radii: (M,) radii [m], >= 0 (or one for all).
+
+    Attributes:
+        dim: Workspace dimension d.
 
     Raises:
         InputError: On non-finite values or a negative radius.
     """
 
     def __init__(self, centers: np.ndarray, radii: np.ndarray) -> None:
-        centers = np.atleast_2d(np.asarray(centers, dtype=float))
-        radii = np.broadcast_to(np.asarray(radii, dtype=float), (centers.shape[0],)).copy()
-        if not np.all(np.isfinite(centers)):
-            raise InputError("obstacles.center", "must be finite numbers [m]")
-        if not np.all(np.isfinite(radii)) or np.any(radii < 0):
+        centers = np.atleast_2d(array(centers, "obstacles.center", "m"))
+        if centers.ndim != 2 or centers.shape[1] not in (2, 3):
+            raise InputError(
+                "obstacles.center", f"must have shape (M, 2) or (M, 3), got {centers.shape}"
+            )
+        radii = array(radii, "obstacles.radius", "m")
+        if radii.shape not in ((), (1,), (centers.shape[0],)):
+            raise InputError("obstacles.radius", f"must be one number or {centers.shape[0]} [m]")
+        radii = np.broadcast_to(radii, (centers.shape[0],)).copy()
+        if np.any(radii < 0):
             raise InputError("obstacles.radius", "must be finite and >= 0 [m]")
         self.centers = centers
         self.radii = radii
         self.count = centers.shape[0]
+        self.dim = int(centers.shape[1])
 
     def _axis(self, seg_a, seg_b, radii):
         # Squared axis distances from scalar products only, (L, M), with no (L, M, d)
@@ -117,3 +150,11 @@ class Spheres(ObstacleSet):
             other_link=np.full(li.size, -1),
             obstacle=oi + offset,
         )
+
+    def positions(self) -> np.ndarray:
+        """See :meth:`ObstacleSet.positions`: the centres."""
+        return self.centers.copy()
+
+    def set_positions(self, positions: np.ndarray) -> None:
+        """See :meth:`ObstacleSet.set_positions`."""
+        self.centers[...] = positions

@@ -11,6 +11,27 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from newtonapf.errors import InputError
+
+MAX_LINKS = 100_000
+"""Most links a generated chain may have: a bound against typos such as ``1e9``, far
+beyond what a run can handle (a 2000-link chain takes minutes an iteration)."""
+
+
+def check_link_count(n: object, key: str = "robot.links") -> int:
+    """``n`` as a link count: an integer in ``[2, MAX_LINKS]``.
+
+    Raises:
+        InputError: Naming ``key``.
+    """
+    if (
+        isinstance(n, (bool, np.bool_))
+        or not isinstance(n, (int, np.integer))
+        or not 2 <= n <= MAX_LINKS
+    ):
+        raise InputError(key, f"must be an integer >= 2 (and at most {MAX_LINKS}), got {n!r}")
+    return int(n)
+
 
 class RobotState(ABC):
     """The robot at one configuration; ``q`` is read-only.
@@ -119,6 +140,26 @@ class Robot(ABC):
     @abstractmethod
     def state(self, q: np.ndarray) -> RobotState:
         """Forward kinematics at ``q`` (nq,) [rad]."""
+
+    def reach_bound(self) -> tuple[np.ndarray, float] | None:
+        """A ball that holds the goal frame's origin at every configuration.
+
+        Returns:
+            ``(center, radius)``: (d,) world centre [m] and radius [m], conservative
+            (never smaller than the true reach); None when the robot cannot say, and no
+            goal is then refused for its distance.
+        """
+        return None
+
+    def ee_links(self) -> tuple[np.ndarray, np.ndarray]:
+        """The link capsules rigid with the goal frame, and how far it is from each.
+
+        Returns:
+            ``(links, offsets)``: (k,) capsule indices and (k,) distance [m] from the goal
+            frame's origin to each capsule's axis (0 when it is on the axis). Empty when
+            the robot cannot say.
+        """
+        return np.zeros(0, dtype=int), np.zeros(0)
 
     @abstractmethod
     def motion_bound(self, dq: np.ndarray, state: RobotState | None = None) -> np.ndarray:

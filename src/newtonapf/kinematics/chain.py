@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from newtonapf.errors import InputError
+from newtonapf.kinematics.base import check_link_count
 from newtonapf.kinematics.pinocchio_robot import PinocchioRobot, coal, pin
+from newtonapf.validation import array, real
 
 
 def spatial_chain(
@@ -37,30 +39,23 @@ def spatial_chain(
     Raises:
         InputError: On any invalid argument.
     """
-    if not isinstance(n_links, (int, np.integer)) or n_links < 2:
-        raise InputError("robot.links", f"must be an integer >= 2, got {n_links!r}")
-    if not (np.isfinite(link_length) and link_length > 0):
-        raise InputError("robot.link_length", f"must be a finite number > 0 [m], got {link_length}")
-    if not (np.isfinite(link_radius) and 0 <= link_radius < 0.5 * link_length):
+    n_links = check_link_count(n_links)
+    link_length = real(link_length, "robot.link_length", "m", gt=0)
+    link_radius = real(link_radius, "robot.link_radius", "m", ge=0)
+    if not link_radius < 0.5 * link_length:
         raise InputError(
-            "robot.link_radius", f"must be in [0, link_length / 2) [m], got {link_radius}"
+            "robot.link_radius",
+            f"must be below link_length / 2 = {0.5 * link_length:g} [m], got {link_radius:g}",
         )
-    base = np.asarray(base, dtype=float)
-    if base.shape != (3,) or not np.all(np.isfinite(base)):
-        raise InputError("robot.base", "must be 3 finite numbers [m]")
-    rot = np.eye(3) if R_world_base is None else np.asarray(R_world_base, dtype=float)
-    if (
-        rot.shape != (3, 3)
-        or not np.allclose(rot.T @ rot, np.eye(3), atol=1e-9)
-        or (np.linalg.det(rot) < 0)
-    ):
+    base = array(base, "robot.base", "m", shape=(3,))
+    rot = np.eye(3) if R_world_base is None else array(
+        R_world_base, "robot.R_world_base", shape=(3, 3)
+    )
+    if not np.allclose(rot.T @ rot, np.eye(3), atol=1e-9) or (np.linalg.det(rot) < 0):
         raise InputError("robot.R_world_base", "must be a 3x3 rotation matrix")
-    if joint_limit is not None and not (np.isfinite(joint_limit) and joint_limit > 0):
-        raise InputError(
-            "robot.joint_limit", f"must be a finite number > 0 [rad], got {joint_limit}"
-        )
-    if not velocity_limit > 0:
-        raise InputError("robot.velocity_limit", f"must be > 0 [rad/s], got {velocity_limit}")
+    if joint_limit is not None:
+        joint_limit = real(joint_limit, "robot.joint_limit", "rad", gt=0)
+    velocity_limit = real(velocity_limit, "robot.velocity_limit", "rad/s", gt=0, finite=False)
 
     lim = np.inf if joint_limit is None else float(joint_limit)
     big = np.finfo(float).max

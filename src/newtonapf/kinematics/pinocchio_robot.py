@@ -374,8 +374,13 @@ class PinocchioRobot(Robot):
         self.lower = _unlimited(model.lowerPositionLimit, -1.0)
         self.upper = _unlimited(model.upperPositionLimit, 1.0)
         self.velocity_limit = _unlimited(model.velocityLimit, 1.0)
-        if np.any(self.lower >= self.upper):
-            raise InputError("robot.limits", "every lower limit must be below its upper limit")
+        bad = np.nonzero(~(self.lower < self.upper))[0]
+        if bad.size:
+            i = int(bad[0])
+            raise InputError(
+                "robot.limits", f"joint {i + 1}: lower limit {self.lower[i]:g} must be below "
+                f"upper limit {self.upper[i]:g} [rad]",
+            )
 
         # Joint id of each velocity index, and which joints support which joint.
         v_joint = np.zeros(self.nq, dtype=int)
@@ -531,6 +536,42 @@ class PinocchioRobot(Robot):
         grow = (self._after * a[None, :]) @ self._reach  # (nq, L) B_ki
         tight = a @ ((d + grow) * self._link_support)
         return np.minimum(loose, tight)
+
+    def reach_bound(self) -> tuple[np.ndarray, float]:
+        """See :meth:`Robot.reach_bound`, from the kinematic tree.
+
+        The first joint on the goal frame's chain turns about an axis through its origin,
+        which therefore never moves; every later joint origin is ``|t_m|`` from its
+        parent's (``t_m`` the translation of its placement) and the goal frame is
+        ``|t_frame|`` from its joint's. The ball is centred on that first origin with the
+        sum of those lengths as radius. A goal frame on the fixed base is a ball of
+        radius 0 at the frame.
+        """
+        model = self.model
+        frame = model.frames[self.ee_frame_id]
+        t_frame = np.asarray(frame.placement.translation, dtype=float)
+        chain = [int(k) for k in model.supports[self.ee_joint] if k > 0]
+        if not chain:
+            return t_frame.copy(), 0.0
+        # A support chain starts at a child of the universe: its placement is in the world.
+        center = np.asarray(model.jointPlacements[chain[0]].translation, dtype=float)
+        radius = sum(
+            float(np.linalg.norm(model.jointPlacements[k].translation)) for k in chain[1:]
+        )
+        return center.copy(), radius + float(np.linalg.norm(t_frame))
+
+    def ee_links(self) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Robot.ee_links`: the capsules on the goal frame's joint."""
+        links = np.nonzero(self.link_joint == self.ee_joint)[0]
+        p = np.asarray(self.model.frames[self.ee_frame_id].placement.translation, dtype=float)
+        offsets = np.empty(links.size)
+        for k, i in enumerate(links):
+            a, b = self._a_local[i], self._b_local[i]
+            ab = b - a
+            den = float(ab @ ab)
+            t = 0.0 if den <= 1e-30 else min(max(float((p - a) @ ab) / den, 0.0), 1.0)
+            offsets[k] = float(np.linalg.norm(p - (a + t * ab)))
+        return links, offsets
 
     def random_configuration(self, rng: np.random.Generator, margin: float = 0.0) -> np.ndarray:
         """(nq,) uniform configuration at least ``margin`` [rad] inside the limits.

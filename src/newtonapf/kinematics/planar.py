@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from newtonapf.errors import InputError
-from newtonapf.kinematics.base import Robot, RobotState
+from newtonapf.kinematics.base import Robot, RobotState, check_link_count
+from newtonapf.validation import array
 
 
 def _perp(v: np.ndarray) -> np.ndarray:
@@ -102,29 +103,46 @@ class PlanarChain(Robot):
         lower: np.ndarray | None = None,
         upper: np.ndarray | None = None,
     ) -> None:
-        lengths = np.atleast_1d(np.asarray(link_lengths, dtype=float))
+        if n_links is not None:
+            n_links = check_link_count(n_links)
+        lengths = array(link_lengths, "robot.link_length", "m", finite=False)
+        if lengths.ndim > 1:
+            raise InputError("robot.link_length", f"must be one number or N numbers [m], "
+                             f"got shape {lengths.shape}")
+        lengths = np.atleast_1d(lengths)
         if lengths.size == 1 and n_links is not None:
             lengths = np.full(n_links, lengths[0])
         if n_links is not None and lengths.size != n_links:
             raise InputError("robot.link_length", f"has {lengths.size} entries, expected {n_links}")
-        if lengths.size < 2:
-            raise InputError("robot.links", f"must be at least 2, got {lengths.size}")
+        check_link_count(lengths.size)
         if not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
             raise InputError("robot.link_length", "every length must be finite and > 0 [m]")
         nq = lengths.size
-        base_arr = np.asarray(base, dtype=float)
-        if base_arr.shape != (2,) or not np.all(np.isfinite(base_arr)):
-            raise InputError("robot.base", "must be 2 finite numbers [m]")
-        radii = np.broadcast_to(np.asarray(link_radius, dtype=float), (nq,)).copy()
-        if not np.all(np.isfinite(radii)) or np.any(radii < 0):
+        with np.errstate(over="ignore"):
+            total = float(np.sum(lengths))
+        if not np.isfinite(total):
+            raise InputError("robot.link_length", f"the total length overflows: {total} [m]")
+        base_arr = array(base, "robot.base", "m", shape=(2,))
+        radii = array(link_radius, "robot.link_radius", "m")
+        if radii.shape not in ((), (1,), (nq,)):
+            raise InputError("robot.link_radius", f"must be one number or {nq} numbers [m]")
+        radii = np.broadcast_to(radii, (nq,)).copy()
+        if np.any(radii < 0):
             raise InputError("robot.link_radius", "must be finite and >= 0 [m]")
-        lo = np.full(nq, -np.inf) if lower is None else np.asarray(lower, dtype=float)
-        hi = np.full(nq, np.inf) if upper is None else np.asarray(upper, dtype=float)
+        lo = np.full(nq, -np.inf) if lower is None else array(lower, "robot.lower", "rad",
+                                                               finite=False)
+        hi = np.full(nq, np.inf) if upper is None else array(upper, "robot.upper", "rad",
+                                                              finite=False)
         for name, arr in (("robot.lower", lo), ("robot.upper", hi)):
-            if arr.shape != (nq,) or np.any(np.isnan(arr)):
+            if arr.shape != (nq,):
                 raise InputError(name, f"must be {nq} numbers [rad]")
-        if np.any(lo >= hi):
-            raise InputError("robot.lower", "every lower limit must be below its upper limit")
+        bad = np.nonzero(~(lo < hi))[0]
+        if bad.size:
+            i = int(bad[0])
+            raise InputError(
+                "robot.lower", f"joint {i + 1}: lower limit {lo[i]:g} must be below upper "
+                f"limit {hi[i]:g} [rad]",
+            )
         self.link_lengths = lengths
         self.nq = nq
         self.base = base_arr
@@ -136,6 +154,14 @@ class PlanarChain(Robot):
         self._cum = np.concatenate(([0.0], np.cumsum(lengths)))
         i, j = np.triu_indices(nq, k=2)
         self.self_pairs = np.stack((i, j), axis=1)
+
+    def reach_bound(self) -> tuple[np.ndarray, float]:
+        """See :meth:`Robot.reach_bound`: the base and the sum of the link lengths."""
+        return self.base.copy(), float(self._cum[-1])
+
+    def ee_links(self) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Robot.ee_links`: the last link, whose axis ends at the tip."""
+        return np.array([self.nq - 1]), np.zeros(1)
 
     def upright(self) -> np.ndarray:
         """(N,) the stretched upright configuration ``(pi/2, 0, ..., 0)`` [rad]."""

@@ -21,8 +21,10 @@ from typing import Any
 
 import numpy as np
 
+from newtonapf import validation
+from newtonapf.control.motion import WorldMotion
 from newtonapf.defaults import default_k_rep
-from newtonapf.errors import InputError
+from newtonapf.errors import InputError, keyed
 from newtonapf.fields.attraction import PositionAttraction
 from newtonapf.fields.barrier import Barrier
 from newtonapf.fields.field import Field
@@ -31,10 +33,11 @@ from newtonapf.fields.repulsion import ObstacleRepulsion
 from newtonapf.fields.self_collision import SelfCollisionRepulsion
 from newtonapf.geometry.obstacles import ObstacleSet, Spheres
 from newtonapf.geometry.proximity import World
-from newtonapf.kinematics.base import Robot
+from newtonapf.kinematics.base import Robot, check_link_count
 from newtonapf.kinematics.planar import PlanarChain
 from newtonapf.problem import Problem
 from newtonapf.scene import schema
+from newtonapf.scene.motion import ControlSettings, MotionSpec, check_control, split_motion
 from newtonapf.solver.newton import Damping
 from newtonapf.solver.run import SolverSettings, default_damping
 
@@ -75,6 +78,9 @@ class BuiltRobot:
         default_obstacle: Obstacle type of an ``[[obstacles]]`` entry without ``type``.
         goal: Builds the ``[goal]`` table; None for the plain one (``position`` of
             ``robot.dim`` numbers and ``tolerance``, see :func:`schema.check_goal`).
+        keys: Default keys of the robot's constructor -> the scene's keys, where they
+            differ (``robot.link_length`` -> ``robot.urdf`` for a URDF robot): the start
+            check names them (see :func:`newtonapf.errors.keyed`).
     """
 
     robot: Robot
@@ -82,6 +88,7 @@ class BuiltRobot:
     config: dict[str, Any]
     default_obstacle: str
     goal: GoalBuilder | None = None
+    keys: Mapping[str, str] = dataclasses.field(default_factory=dict)
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,12 +148,12 @@ def build_planar(t: Mapping[str, Any], key: str, directory: Path) -> BuiltRobot:
         t, key, PLANAR_KEYS, required=("links", "link_length"),
         what={"links": "an integer >= 2", "link_length": "a number or one per link [m]"},
     )
-    n = schema.integer(t["links"], f"{key}.links", ge=2)
-    lengths = schema.scalar_or_vector(t["link_length"], f"{key}.link_length", n, "m", gt=0)
+    n = schema.integer(t["links"], f"{key}.links")
+    with keyed({"robot": key}):  # before anything is sized by it
+        check_link_count(n)
+    lengths = schema.scalar_or_vector(t["link_length"], f"{key}.link_length", n, "m")
     base = schema.vector(t.get("base", [0.0, 0.0]), f"{key}.base", 2, "m")
-    radius = schema.scalar_or_vector(
-        t.get("link_radius", 0.0), f"{key}.link_radius", n, "m", ge=0
-    )
+    radius = schema.scalar_or_vector(t.get("link_radius", 0.0), f"{key}.link_radius", n, "m")
     limits = {}
     for name, sign in (("lower", -1), ("upper", 1)):
         v = t.get(name)
@@ -157,17 +164,10 @@ def build_planar(t: Mapping[str, Any], key: str, directory: Path) -> BuiltRobot:
         None if v is None else np.array(np.broadcast_to(v, (n,)), dtype=float)
         for v in (limits["lower"], limits["upper"])
     )
-    if lower is not None and upper is not None:
-        bad = np.nonzero(lower >= upper)[0]
-        if bad.size:
-            i = int(bad[0])
-            raise InputError(
-                f"{key}.lower", f"joint {i + 1}: lower limit {lower[i]:g} must be below "
-                f"upper limit {upper[i]:g} [rad]",
-            )
-    robot = PlanarChain(
-        lengths, n_links=n, base=base, link_radius=radius, lower=lower, upper=upper
-    )
+    with keyed({"robot": key}):  # PlanarChain checks lengths, radii and limit order.
+        robot = PlanarChain(
+            lengths, n_links=n, base=base, link_radius=radius, lower=lower, upper=upper
+        )
     q0_spec = t.get("q0", "upright")
     if isinstance(q0_spec, str):
         if q0_spec != "upright":
@@ -189,7 +189,7 @@ def build_circles(
     entries: list[tuple[str, Mapping[str, Any]]], robot: Robot, directory: Path
 ) -> BuiltObstacles:
     """One :class:`Spheres` group from ``type = "circle"`` obstacles (radius 0 is a point)."""
-    centers, radii, configs = [], [], []
+    configs = []
     for key, t in entries:
         t = schema.table(
             t, key, ("type", "center", "radius"), required=("center",),
@@ -198,11 +198,22 @@ def build_circles(
         if robot.dim != 2:
             raise InputError(f"{key}.type", f"'circle' needs a planar robot, not {robot.dim}-D")
         center = schema.vector(t["center"], f"{key}.center", 2, "m")
-        radius = schema.number(t.get("radius", 0.0), f"{key}.radius", "m", ge=0)
-        centers.append(center)
-        radii.append(radius)
+        radius = schema.number(t.get("radius", 0.0), f"{key}.radius", "m")
         configs.append({"type": "circle", "center": center, "radius": radius})
-    return BuiltObstacles(Spheres(np.array(centers), np.array(radii)), configs)
+    return BuiltObstacles(spheres_of(entries, configs), configs)
+
+
+def spheres_of(entries: list[tuple[str, Mapping[str, Any]]], configs: list[dict]) -> Spheres:
+    """One :class:`Spheres` group from parsed ``center``/``radius`` tables.
+
+    Each entry is checked by the constructor under its own key (``obstacles[3].radius``).
+    """
+    for (key, _), c in zip(entries, configs, strict=True):
+        with keyed({"obstacles": key}):
+            Spheres(np.array([c["center"]]), c["radius"])
+    return Spheres(
+        np.array([c["center"] for c in configs]), np.array([c["radius"] for c in configs])
+    )
 
 
 register_robot_type("planar", build_planar)
@@ -220,8 +231,13 @@ def _robot(t: Any, directory: Path) -> BuiltRobot:
 
 def _obstacles(
     value: Any, built: BuiltRobot, directory: Path
-) -> tuple[list[ObstacleSet], list[dict[str, Any]]]:
-    """Obstacle groups, one per run of consecutive obstacles of one type (keeps the order)."""
+) -> tuple[list[ObstacleSet], list[dict[str, Any]], dict[int, MotionSpec]]:
+    """Obstacle groups, one per run of consecutive obstacles of one type (keeps the order).
+
+    Motion keys (``velocity``, ``path``, ``loop``) are taken out first (see
+    :mod:`newtonapf.scene.motion`), so each type's builder sees the obstacle at t = 0;
+    the third result maps obstacle indices to their motions.
+    """
     if not isinstance(value, list):
         raise InputError(
             "obstacles", f"must be an array of tables ([[obstacles]]), got {schema.describe(value)}"
@@ -237,14 +253,26 @@ def _obstacles(
         else:
             runs.append((kind, [(key, t)]))
     groups, configs = [], []
+    specs: dict[int, MotionSpec] = {}
+    index = 0
     for kind, entries in runs:
+        stripped = []
+        for key, t in entries:
+            rest, spec = split_motion(t, key, kind, built.robot.dim)
+            if spec is not None:
+                specs[index] = spec
+            stripped.append((key, rest))
+            index += 1
+        entries = stripped
         out = OBSTACLE_TYPES[kind](entries, built.robot, directory)
         if isinstance(out.obstacles, ObstacleSet):
             groups.append(out.obstacles)
         else:
             groups.extend(out.obstacles)
         configs.extend(out.configs)
-    return groups, configs
+    for i, spec in specs.items():
+        configs[i] = {**configs[i], **spec.config()}
+    return groups, configs, specs
 
 
 def _fill_gains(field: dict[str, Any]) -> None:
@@ -256,6 +284,16 @@ def _fill_gains(field: dict[str, Any]) -> None:
         sub = field[name]
         if sub["k"] is None:
             sub["k"] = float(default_k_rep(k_att, sub["rho0"], sub["rho1"]))
+
+
+KEYS = {
+    "field.gain": "field.k_rep",
+    "field.self_collision.gain": "field.self_collision.k",
+    "field.joint_limits.gain": "field.joint_limits.k",
+    "field.k_ori": "goal.k_ori",
+}
+"""Default keys of the engine's constructors -> scene keys, where they differ (see
+:func:`newtonapf.errors.keyed`)."""
 
 
 def build_problem(
@@ -273,27 +311,28 @@ def build_problem(
     repulsion = field["repulsion"]
     self_cfg, jl_cfg = field["self_collision"], field["joint_limits"]
     world = World(robot, obstacles, self_collision=self_cfg["enabled"])
-    fields: list[Field] = [
-        ObstacleRepulsion(
-            Barrier(field["rho0"], field["rho1"], field["k_rep"], repulsion, name="field")
+    with keyed(KEYS):
+        fields: list[Field] = [
+            ObstacleRepulsion(
+                Barrier(field["rho0"], field["rho1"], field["k_rep"], repulsion, name="field")
+            )
+        ]
+        if self_cfg["enabled"]:
+            fields.append(SelfCollisionRepulsion(Barrier(
+                self_cfg["rho0"], self_cfg["rho1"], self_cfg["k"], repulsion,
+                name="field.self_collision",
+            )))
+        if jl_cfg["enabled"] and robot.has_limits:
+            fields.append(JointLimitRepulsion(
+                Barrier(jl_cfg["rho0"], jl_cfg["rho1"], jl_cfg["k"], repulsion,
+                        name="field.joint_limits"),
+                robot.lower, robot.upper,
+            ))
+        return Problem(
+            robot, world, PositionAttraction(np.array(goal["position"]), field["k_att"]),
+            fields, rho0=field["rho0"], self_rho0=self_cfg["rho0"],
+            full_hessian=field["hessian"] == "full", goal_fields=goal_fields,
         )
-    ]
-    if self_cfg["enabled"]:
-        fields.append(SelfCollisionRepulsion(Barrier(
-            self_cfg["rho0"], self_cfg["rho1"], self_cfg["k"], repulsion,
-            name="field.self_collision",
-        )))
-    if jl_cfg["enabled"] and robot.has_limits:
-        fields.append(JointLimitRepulsion(
-            Barrier(jl_cfg["rho0"], jl_cfg["rho1"], jl_cfg["k"], repulsion,
-                    name="field.joint_limits"),
-            robot.lower, robot.upper,
-        ))
-    return Problem(
-        robot, world, PositionAttraction(np.array(goal["position"]), field["k_att"]), fields,
-        rho0=field["rho0"], self_rho0=self_cfg["rho0"],
-        full_hessian=field["hessian"] == "full", goal_fields=goal_fields,
-    )
 
 
 def build_settings(solver: Mapping[str, Any], tolerance: float) -> SolverSettings:
@@ -320,6 +359,8 @@ class Scene:
         q0: (nq,) start configuration [rad], checked clear of every forbidden zone.
         settings: Solver settings.
         config: The validated scene table with every default filled.
+        motion: How the obstacles move (``velocity``/``path`` keys), None when static.
+        control: The ``[control]`` table, every default filled.
     """
 
     name: str
@@ -328,6 +369,8 @@ class Scene:
     q0: np.ndarray
     settings: SolverSettings
     config: dict[str, Any]
+    motion: WorldMotion | None = None
+    control: ControlSettings = ControlSettings()
 
     def with_overrides(
         self, method: str | None = None, step: str | None = None, **solver_kw: Any
@@ -385,7 +428,7 @@ def scene_from_dict(
     t = schema.check_top(d, source)
     directory = path.parent if path is not None else Path.cwd()
     built = _robot(t["robot"], directory)
-    groups, obstacle_cfgs = _obstacles(t.get("obstacles", []), built, directory)
+    groups, obstacle_cfgs, specs = _obstacles(t.get("obstacles", []), built, directory)
     field = schema.check_field(t.get("field", {}))
     _fill_gains(field)
     solver = schema.check_solver(t.get("solver", {}))
@@ -399,12 +442,23 @@ def scene_from_dict(
     name = t.get("name", Path(source).stem if path is not None else source)
     problem = build_problem(bg.robot, groups, goal, field, bg.goal_fields)
     settings = build_settings(solver, goal["tolerance"])
-    problem.check_start(built.q0)
+    with np.errstate(all="ignore"):  # An overflow is diagnosed below, by key.
+        problem.check_start(built.q0)
+    validation.check_goal_reachable(problem, goal["tolerance"])
+    validation.check_start_finite(problem, built.q0, {**KEYS, **built.keys})
+    control = check_control(t.get("control", {}), problem.nq)
+    motion = None
+    if specs:
+        start = problem.world.obstacle_positions()
+        motion = WorldMotion(problem.world, {
+            i: spec.motion(start[i], f"obstacles[{i}]") for i, spec in specs.items()
+        })
+        motion.apply(0.0)
     config = {
         "name": name, "robot": built.config, "goal": goal, "obstacles": obstacle_cfgs,
-        "field": field, "solver": solver,
+        "field": field, "solver": solver, "control": dataclasses.asdict(control),
     }
-    return Scene(name, path, problem, built.q0, settings, config)
+    return Scene(name, path, problem, built.q0, settings, config, motion, control)
 
 
 __all__ = [

@@ -5,6 +5,12 @@ path, array elements by a 0-based index: ``obstacles[3].radius``. Every check ra
 :class:`~newtonapf.errors.InputError`, or :class:`~newtonapf.errors.UnknownNameError` for a
 key or name that is not one of the valid choices (which it lists).
 
+Only the TOML side is checked here: types, finiteness, and the range of a single value
+where the message can name the element (``obstacles[6].size[1]``). Rules that relate
+values (``rho1 > rho0``, joint-limit order, a chain's radius against its length,
+quaternion and normal norms) belong to the constructors; the builders call them under
+:func:`newtonapf.errors.keyed`, which names the scene key.
+
 This module validates the sections every scene has (``name``, ``goal``, ``field``,
 ``solver``) and provides the checks robot and obstacle builders use for their own keys (see
 :mod:`newtonapf.scene.build`). It fills in defaults, but only where a default needs nothing
@@ -24,12 +30,12 @@ from typing import Any
 
 from newtonapf.defaults import K_ATT
 from newtonapf.errors import InputError, UnknownNameError
-from newtonapf.fields.barrier import PROFILES
+from newtonapf.fields.barrier import PROFILES, check_band
 from newtonapf.solver.newton import Damping
 from newtonapf.solver.policies import METHODS, POLICIES
 from newtonapf.solver.run import SolverSettings
 
-TOP_KEYS = ("name", "robot", "goal", "obstacles", "field", "solver")
+TOP_KEYS = ("name", "robot", "goal", "obstacles", "field", "solver", "control")
 HESSIANS = ("paper", "full")
 # SolverSettings fields that are not [solver] keys: damping is the [solver.damping] table,
 # tolerance is goal.tolerance.
@@ -249,15 +255,14 @@ def _barrier_table(
     value: Any, key: str, defaults: tuple[float, float], unit: str, gain: str
 ) -> dict[str, Any]:
     """rho0, rho1 and a gain (None when absent) of one repulsion table."""
-    rho0 = number(value.get("rho0", defaults[0]), f"{key}.rho0", unit, ge=0)
+    rho0 = number(value.get("rho0", defaults[0]), f"{key}.rho0", unit)
     rho1 = number(value.get("rho1", defaults[1]), f"{key}.rho1", unit)
-    if not rho1 > rho0:
-        raise InputError(
-            f"{key}.rho1", f"must be greater than {key}.rho0 = {rho0:g} [{unit}], got {rho1:g}"
-        )
+    # The barrier's own rule, checked here (under the same key) before the gains that
+    # depend on the band are filled.
+    check_band(rho0, rho1, key, unit)
     k = value.get(gain)
-    if k is not None:
-        k = number(k, f"{key}.{gain}", gt=0)
+    if k is not None:  # > 0 is the barrier's rule, checked when it is built
+        k = number(k, f"{key}.{gain}")
     return {"rho0": rho0, "rho1": rho1, gain: k}
 
 

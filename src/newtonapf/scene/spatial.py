@@ -33,10 +33,9 @@ from typing import Any
 
 import numpy as np
 
-from newtonapf.errors import InputError, UnknownNameError
+from newtonapf.errors import InputError, UnknownNameError, keyed
 from newtonapf.fields.orientation import OrientationAttraction, quaternion_to_matrix
-from newtonapf.geometry.obstacles import Spheres
-from newtonapf.kinematics.base import Robot
+from newtonapf.kinematics.base import Robot, check_link_count
 from newtonapf.scene import schema
 from newtonapf.scene.build import (
     BuiltGoal,
@@ -44,6 +43,7 @@ from newtonapf.scene.build import (
     BuiltRobot,
     register_obstacle_type,
     register_robot_type,
+    spheres_of,
 )
 
 EXTRA = "pip install 'newtonapf[spatial]'"
@@ -88,10 +88,11 @@ def quaternion(value: Any, key: str) -> list[float]:
         InputError: On anything but 4 finite numbers, or a norm below 1e-12.
     """
     q = schema.vector(value, key, 4)
-    n = math.sqrt(sum(v * v for v in q))
-    if n < 1e-12:
-        raise InputError(key, "quaternion (w, x, y, z) has zero norm")
-    return [v / n for v in q]
+    with keyed({"goal.orientation": key}):  # The rule on the norm is the rotation's.
+        quaternion_to_matrix(np.array(q))
+    big = max(abs(v) for v in q)  # > 0: the rotation has checked the norm
+    n = math.sqrt(sum((v / big) ** 2 for v in q))
+    return [v / big / n for v in q]
 
 
 def _rotation(value: Any, key: str) -> tuple[list[float], np.ndarray]:
@@ -179,7 +180,20 @@ def build_urdf(t: Mapping[str, Any], key: str, directory: Path) -> BuiltRobot:
 
     Exactly one of ``model`` (a shipped or example-robot-data name) and ``urdf`` (a file,
     relative to the scene's folder; ``package_dirs`` resolve its ``package://`` paths).
+    What the model itself gets wrong (a joint type, its limits, its geometry) is named
+    by the key that gave the model.
     """
+    source = f"{key}.model" if isinstance(t, Mapping) and "model" in t else f"{key}.urdf"
+    names = {
+        "robot.joints": source, "robot.collision": source, "robot.limits": source,
+        "robot.name": f"{key}.model", "robot.urdf": f"{key}.urdf",
+        "robot.ee_frame": f"{key}.ee_frame", "robot.allowed_pairs": f"{key}.allowed_collisions",
+    }
+    with keyed(names):
+        return _build_urdf(t, key, directory, source)
+
+
+def _build_urdf(t: Mapping[str, Any], key: str, directory: Path, source: str) -> BuiltRobot:
     t = schema.table(t, key, URDF_KEYS)
     robots = _import("newtonapf.robots", f"{key}.type", "urdf")
     pr = importlib.import_module("newtonapf.kinematics.pinocchio_robot")
@@ -243,31 +257,31 @@ def build_urdf(t: Mapping[str, Any], key: str, directory: Path) -> BuiltRobot:
         "allowed_collisions": [list(p) for p in extra],
     })
     return BuiltRobot(robot, q0, config, default_obstacle="sphere",
-                      goal=_goal_builder(robot, allowed))
+                      goal=_goal_builder(robot, allowed),
+                      keys={"robot.link_length": source, "robot.limits": source})
 
 
 def build_chain(t: Mapping[str, Any], key: str, directory: Path) -> BuiltRobot:
     """A generated spatial chain (:func:`~newtonapf.kinematics.chain.spatial_chain`)."""
     t = schema.table(t, key, CHAIN_KEYS, required=("links",), what={"links": "an integer >= 2"})
     chain = _import("newtonapf.kinematics.chain", f"{key}.type", "chain")
-    n = schema.integer(t["links"], f"{key}.links", ge=2)
+    n = schema.integer(t["links"], f"{key}.links")
+    with keyed({"robot": key}):  # before anything is sized by it
+        check_link_count(n)
     length = schema.number(
-        t.get("link_length", CHAIN_DEFAULTS["link_length"]), f"{key}.link_length", "m", gt=0
+        t.get("link_length", CHAIN_DEFAULTS["link_length"]), f"{key}.link_length", "m"
     )
     radius = schema.number(
-        t.get("link_radius", CHAIN_DEFAULTS["link_radius"]), f"{key}.link_radius", "m", ge=0
+        t.get("link_radius", CHAIN_DEFAULTS["link_radius"]), f"{key}.link_radius", "m"
     )
-    if not radius < 0.5 * length:
-        raise InputError(
-            f"{key}.link_radius",
-            f"must be below link_length / 2 = {0.5 * length:g} [m], got {radius:g}",
-        )
     base = schema.vector(t.get("base", [0.0, 0.0, 0.0]), f"{key}.base", 3, "m")
     base_q, rot = _rotation(t.get("base_orientation"), f"{key}.base_orientation")
     limit = t.get("joint_limit")
     if limit is not None:
-        limit = schema.number(limit, f"{key}.joint_limit", "rad", gt=0)
-    robot = chain.spatial_chain(n, length, radius, base, rot, joint_limit=limit)
+        limit = schema.number(limit, f"{key}.joint_limit", "rad")
+    # spatial_chain checks the ranges and the radius against the length.
+    with keyed({"robot": key, "robot.R_world_base": f"{key}.base_orientation"}):
+        robot = chain.spatial_chain(n, length, radius, base, rot, joint_limit=limit)
     ee = t.get("ee_frame")
     if ee is not None:
         ee = _string(ee, f"{key}.ee_frame")
@@ -333,9 +347,10 @@ def build_spatial_goal(
     k_ori = t.get("k_ori")
     if k_ori is None:
         k_ori = field["k_att"] * (tolerance / ang_tol) ** 2
-    k_ori = schema.number(k_ori, "goal.k_ori", "J/rad^2", gt=0)
+    k_ori = schema.number(k_ori, "goal.k_ori", "J/rad^2")
+    with keyed({"field.k_ori": "goal.k_ori"}):
+        ori = OrientationAttraction(np.array(q), k_ori)
     config.update({"orientation": q, "orientation_tolerance": ang_tol, "k_ori": k_ori})
-    ori = OrientationAttraction(np.array(q), k_ori)
     return BuiltGoal(robot, config, goal_fields=(ori,), orientation_tolerance=ang_tol)
 
 
@@ -356,17 +371,15 @@ def build_spheres(
     entries: list[tuple[str, Mapping[str, Any]]], robot: Robot, directory: Path
 ) -> BuiltObstacles:
     """One :class:`Spheres` group from ``type = "sphere"`` obstacles (radius 0 is a point)."""
-    centers, radii, configs = [], [], []
+    configs = []
     for key, t in entries:
         t = schema.table(t, key, ("type", "center", "radius"), required=("center",),
                          what={"center": "3 numbers [m]"})
         _need_3d(robot, key, "sphere")
         center = schema.vector(t["center"], f"{key}.center", 3, "m")
-        radius = schema.number(t.get("radius", 0.0), f"{key}.radius", "m", ge=0)
-        centers.append(center)
-        radii.append(radius)
+        radius = schema.number(t.get("radius", 0.0), f"{key}.radius", "m")
         configs.append({"type": "sphere", "center": center, "radius": radius})
-    return BuiltObstacles(Spheres(np.array(centers), np.array(radii)), configs)
+    return BuiltObstacles(spheres_of(entries, configs), configs)
 
 
 def build_capsules(
@@ -380,12 +393,15 @@ def build_capsules(
         _need_3d(robot, key, "capsule")
         pa = schema.vector(t["a"], f"{key}.a", 3, "m")
         pb = schema.vector(t["b"], f"{key}.b", 3, "m")
-        radius = schema.number(t.get("radius", 0.0), f"{key}.radius", "m", ge=0)
+        radius = schema.number(t.get("radius", 0.0), f"{key}.radius", "m")
+        mod = _coal(key, "capsule")
+        with keyed({"obstacles.start": f"{key}.a", "obstacles.end": f"{key}.b",
+                    "obstacles": key}):
+            mod.Capsules(np.array([pa]), np.array([pb]), radius)
         a.append(pa)
         b.append(pb)
         r.append(radius)
         configs.append({"type": "capsule", "a": pa, "b": pb, "radius": radius})
-    mod = _coal(entries[0][0], "capsule")
     return BuiltObstacles(mod.Capsules(np.array(a), np.array(b), np.array(r)), configs)
 
 
@@ -423,21 +439,18 @@ def build_halfspaces(
                          what={"normal": "3 numbers, the outward normal"})
         _need_3d(robot, key, "halfspace")
         n = schema.vector(t["normal"], f"{key}.normal", 3)
-        norm = math.sqrt(sum(v * v for v in n))
-        if norm < 1e-12:
-            raise InputError(f"{key}.normal", "must be a non-zero vector")
-        n = [v / norm for v in n]
-        if ("offset" in t) == ("point" in t):
-            raise InputError(f"{key}.offset", f"give exactly one of {key}.offset and {key}.point")
+        point = offset = None
         if "point" in t:
-            p = schema.vector(t["point"], f"{key}.point", 3, "m")
-            d = sum(u * v for u, v in zip(n, p, strict=True))
-        else:
-            d = schema.number(t["offset"], f"{key}.offset", "m")
-        normals.append(n)
-        offsets.append(d)
-        configs.append({"type": "halfspace", "normal": n, "offset": d})
-    mod = _coal(entries[0][0], "halfspace")
+            point = np.array([schema.vector(t["point"], f"{key}.point", 3, "m")])
+        if "offset" in t:
+            offset = schema.number(t["offset"], f"{key}.offset", "m")
+        mod = _coal(key, "halfspace")
+        # HalfSpaces checks the normal and that exactly one of offset and point is given.
+        with keyed({"obstacles": key}):
+            one = mod.HalfSpaces(np.array([n]), offsets=offset, points=point)
+        normals.append(one.normals[0].tolist())
+        offsets.append(float(one.offsets[0]))
+        configs.append({"type": "halfspace", "normal": normals[-1], "offset": offsets[-1]})
     return BuiltObstacles(mod.HalfSpaces(np.array(normals), offsets=np.array(offsets)), configs)
 
 
@@ -459,11 +472,13 @@ def build_meshes(
         path = _file(t["file"], f"{key}.file", directory)
         position = schema.vector(t.get("position", [0.0, 0.0, 0.0]), f"{key}.position", 3, "m")
         q, rot = _rotation(t.get("orientation"), f"{key}.orientation")
-        scale = schema.scalar_or_vector(t.get("scale", 1.0), f"{key}.scale", 3, gt=0)
-        if not path.is_file():
-            raise InputError(f"{key}.file", f"mesh file not found: {path}")
+        scale = schema.scalar_or_vector(t.get("scale", 1.0), f"{key}.scale", 3)
         mod = _coal(key, "mesh")
-        groups.append(mod.Meshes([path], np.array([position]), rot, scale, field=f"{key}.file"))
+        # Meshes checks the scale and reads the file (naming `field` when it cannot).
+        with keyed({"obstacles": key}):
+            groups.append(
+                mod.Meshes([path], np.array([position]), rot, scale, field=f"{key}.file")
+            )
         configs.append({"type": "mesh", "file": str(path), "position": position,
                         "orientation": q, "scale": scale})
     return BuiltObstacles(groups, configs)
