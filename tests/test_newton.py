@@ -9,6 +9,7 @@ from scipy.linalg import block_diag, orth
 from conftest import build_problem, random_cluttered_scene
 from newtonapf.assembly import Model
 from newtonapf.errors import InputError
+from newtonapf.kernels.linalg import FIRST_TRIAL, LANCZOS_STEPS, RATIO
 from newtonapf.kinematics import PlanarChain
 from newtonapf.solver.newton import Damping, newton_step
 
@@ -92,14 +93,37 @@ def test_step_equals_dense_solve_with_its_lambda(nq, blocks, kind, damping, rng)
         np.testing.assert_allclose(step.dq, dense, rtol=1e-8, atol=1e-12 * np.abs(dense).max())
 
 
+def check_safeguarded_lambda(damping, model, step, extra=0.0):
+    """The safeguarded rule: ``lambda_0 + shift t`` with ``t* <= t <= RATIO t*``.
+
+    ``t* = max(0, -mu_min)`` of the dense H from eigvalsh; lambda_0 alone when
+    ``H + lambda_0 I`` is positive definite.
+    """
+    lam0 = damping.floor * model.scale + extra
+    t_true = -np.linalg.eigvalsh(model.hessian)[0]
+    if t_true < lam0 * (1 - 1e-9):
+        np.testing.assert_allclose(step.damping, lam0, rtol=1e-12)
+        assert step.bracket is None
+        return
+    t = (step.damping - lam0) / damping.shift
+    assert t >= t_true * (1 - 1e-9), (t, t_true)
+    assert t <= RATIO * t_true * (1 + 1e-9), (t, t_true)
+    lo, hi = step.bracket
+    assert lo <= t_true * (1 + 1e-9) and t_true <= hi * (1 + 1e-9)
+    np.testing.assert_allclose(hi, t, rtol=1e-12)
+
+
 @pytest.mark.parametrize(("nq", "blocks", "kind"), CASES)
 @pytest.mark.parametrize("damping", DAMPINGS)
 def test_lambda_follows_documented_rule(nq, blocks, kind, damping, rng):
     model = synthetic_model(rng, nq, blocks, kind)
     step = newton_step(model, damping)
     w = reference_spectrum(model)
-    expected = expected_lambda(damping, w, model.scale)
-    np.testing.assert_allclose(step.damping, expected, rtol=1e-8, atol=1e-12)
+    if damping.lambda_max == 0.0:
+        check_safeguarded_lambda(damping, model, step)
+    else:
+        expected = expected_lambda(damping, w, model.scale)
+        np.testing.assert_allclose(step.damping, expected, rtol=1e-8, atol=1e-12)
     if kind == "pd":
         assert step.damping <= (damping.floor + damping.lambda_max) * model.scale * (1 + 1e-12)
         assert step.damping >= damping.floor * model.scale
@@ -152,12 +176,13 @@ def test_damped_hessian_is_positive_definite_for_indefinite_h(nq, blocks, kind, 
     h = model.hessian
     assert np.linalg.eigvalsh(h)[0] < 0
     step = newton_step(model, damping)
+    mu_min = np.linalg.eigvalsh(h)[0]
     w = np.linalg.eigvalsh(h + step.damping * np.eye(nq))
     assert w[0] > 0
     # The most negative direction ends with curvature lambda - |mu_min|
     # >= (shift - 1) |mu_min|, not ~0.
-    np.testing.assert_allclose(w[0], step.damping - abs(step.mu_min), rtol=1e-6)
-    assert w[0] >= (damping.shift - 1) * abs(step.mu_min) * (1 - 1e-9)
+    np.testing.assert_allclose(w[0], step.damping - abs(mu_min), rtol=1e-6)
+    assert w[0] >= (damping.shift - 1) * abs(mu_min) * (1 - 1e-9)
     assert model.g @ step.dq < 0  # a descent direction
 
 
@@ -293,3 +318,183 @@ def test_damping_rejects_invalid_parameters(kwargs, key):
         Damping(**kwargs)
     assert info.value.field == key
     assert key in str(info.value)
+
+
+# --------------------------------------------------------------------------------------
+# The safeguarded rule (lambda_max = 0): Cholesky tests only, on both backends.
+# --------------------------------------------------------------------------------------
+
+SAFEGUARDED = (Damping(lambda_max=0.0), Damping(shift=3.0, lambda_max=0.0, floor=1e-6))
+BACKENDS = ("numpy", "numba")
+
+
+def random_h_model(rng, nq, kind, curvature=False):
+    """A model of every kind of H the rule meets: SPD, indefinite, singular (K < nq)."""
+    if kind == "spd":
+        return synthetic_model(rng, nq, (2,) * (nq // 2 + 1), "pd", curvature)
+    if kind == "singular":  # PSD of rank < nq
+        return synthetic_model(rng, nq, (2,) * max(1, nq // 4), "pd", curvature)
+    if kind == "singular_indefinite":
+        return synthetic_model(rng, nq, (2,) * max(1, nq // 4), "indefinite", curvature)
+    if kind == "nsd":
+        return synthetic_model(rng, nq, (2,) * max(1, nq // 3), "nsd", curvature)
+    return synthetic_model(rng, nq, (2,) * (nq // 2 + 1), "indefinite", curvature)
+
+
+KINDS = ("spd", "indefinite", "singular", "singular_indefinite", "nsd")
+
+
+def assert_same_step(model, ref, fast):
+    """Two steps agree to 1e-9 relative: componentwise, or in the energy norm when
+    ``H + lambda I`` is too ill-conditioned for that to mean anything.
+
+    A singular H damped by the floor alone has condition ~1 / floor (1e9 by default):
+    two backward-stable solves then differ by ~1e-7 relative along H's null
+    directions, which change no active potential. The energy norm
+    ``|e|_A = sqrt(e^T A e)`` weighs those by sqrt(lambda) and still sees every error
+    that matters; the model decrease g . dq is compared too.
+    """
+    a = model.hessian + ref.damping * np.eye(model.g.size)
+    w = np.linalg.eigvalsh(a)
+    e = fast.dq - ref.dq
+    if w[-1] <= 1e6 * w[0]:
+        np.testing.assert_allclose(fast.dq, ref.dq, rtol=1e-9, atol=1e-9 * np.abs(ref.dq).max())
+    else:
+        assert np.sqrt(e @ a @ e) <= 1e-9 * np.sqrt(ref.dq @ a @ ref.dq)
+    np.testing.assert_allclose(model.g @ fast.dq, model.g @ ref.dq, rtol=1e-9)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("nq", (1, 2, 7, 15, 40, 120))
+@pytest.mark.parametrize("damping", SAFEGUARDED)
+def test_safeguarded_backends_agree_step_for_step(kind, nq, damping, rng):
+    for trial in range(3):
+        model = random_h_model(rng, nq, kind, curvature=trial == 2)
+        extra = 0.0 if trial == 0 else float(rng.uniform(0, 0.1)) * model.scale
+        ref = newton_step(model, damping, extra, backend="numpy")
+        fast = newton_step(model, damping, extra, backend="numba")
+        np.testing.assert_allclose(fast.damping, ref.damping, rtol=1e-9)
+        assert_same_step(model, ref, fast)
+        assert fast.factorizations == ref.factorizations
+        assert (fast.bracket is None) == (ref.bracket is None)
+        if ref.bracket is not None:
+            np.testing.assert_allclose(fast.bracket, ref.bracket, rtol=1e-9)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("damping", SAFEGUARDED)
+def test_safeguarded_shift_lies_in_documented_bracket(backend, kind, damping, rng):
+    for nq in (1, 3, 8, 15, 33, 80):
+        for trial in range(2):
+            model = random_h_model(rng, nq, kind, curvature=trial == 1)
+            extra = float(rng.uniform(0, 1e-3)) * model.scale
+            step = newton_step(model, damping, extra, backend=backend)
+            check_safeguarded_lambda(damping, model, step, extra)
+            h = model.hessian
+            lam_eig = np.linalg.eigvalsh(h + step.damping * np.eye(nq))
+            assert lam_eig[0] > 0  # positive definite
+            mu_min = np.linalg.eigvalsh(h)[0]
+            # Never less margin than today's exact rule: lambda - |mu_min| >= (shift - 1)|mu_min|.
+            if mu_min < 0:
+                assert lam_eig[0] >= (damping.shift - 1) * abs(mu_min) * (1 - 1e-9)
+            # The step solves (H + lambda I) dq = -g.
+            res = (h + step.damping * np.eye(nq)) @ step.dq + model.g
+            assert np.abs(res).max() <= 1e-9 * np.abs(model.g).max()
+            assert model.g @ step.dq < 0
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_safeguarded_positive_definite_h_gets_the_floor(backend, rng):
+    damping = Damping(lambda_max=0.0, floor=1e-6)
+    for nq in (1, 5, 30):
+        model = random_h_model(rng, nq, "spd")
+        assert np.linalg.eigvalsh(model.hessian)[0] > 0
+        step = newton_step(model, damping, backend=backend)
+        assert step.damping == damping.floor * model.scale
+        assert step.factorizations == 1 and step.bracket is None
+        assert step.mu_min is None and step.mu_max is None
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_safeguarded_search_is_tight_when_lanczos_spans_everything(backend, rng):
+    # Up to LANCZOS_STEPS joints the Krylov space is all of R^nq, the estimate is exact,
+    # and the first trial at FIRST_TRIAL times it succeeds: three factorisations in all.
+    damping = Damping(lambda_max=0.0)
+    for nq in (2, 9, LANCZOS_STEPS):
+        for _ in range(4):
+            model = random_h_model(rng, nq, "indefinite")
+            step = newton_step(model, damping, backend=backend)
+            t_true = -np.linalg.eigvalsh(model.hessian)[0]
+            t = (step.damping - damping.floor * model.scale) / damping.shift
+            assert t_true <= t <= FIRST_TRIAL * t_true * (1 + 1e-9)
+            assert step.factorizations == 3
+
+
+def test_safeguarded_rule_computes_no_spectrum(rng, monkeypatch):
+    import newtonapf.solver.newton as newton
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("an eigendecomposition was computed")
+
+    models = [random_h_model(rng, nq, kind) for kind in KINDS for nq in (4, 40)]
+    for name in ("_eigh", "_eigvalsh", "_span_basis"):
+        monkeypatch.setattr(newton, name, forbidden)
+    monkeypatch.setattr(np.linalg, "eigh", forbidden)
+    monkeypatch.setattr(np.linalg, "eigvalsh", forbidden)
+    damping = Damping(lambda_max=0.0)
+    for model in models:
+        for backend in BACKENDS:
+            assert np.all(np.isfinite(newton_step(model, damping, backend=backend).dq))
+    with pytest.raises(AssertionError, match="eigendecomposition"):  # the patch is live
+        newton_step(models[1], Damping(lambda_max=0.1), backend="numpy")
+
+
+@pytest.mark.parametrize("seed", (0, 1, 2))
+def test_safeguarded_backends_agree_on_real_problems(seed):
+    sc = random_cluttered_scene(np.random.default_rng(seed), n_links=30, n_obstacles=8,
+                                joint_limit=None)
+    model = sc.problem.model(sc.problem.evaluate(sc.q0))
+    damping = Damping(lambda_max=0.0)
+    ref = newton_step(model, damping, backend="numpy")
+    fast = newton_step(model, damping, backend="numba")
+    assert_same_step(model, ref, fast)
+    check_safeguarded_lambda(damping, model, ref)
+
+
+def test_unknown_backend_is_rejected(rng):
+    from newtonapf.errors import UnknownNameError
+
+    model = random_h_model(rng, 5, "indefinite")
+    with pytest.raises(UnknownNameError):
+        newton_step(model, Damping(lambda_max=0.0), backend="fortran")
+
+
+@pytest.mark.parametrize(("n", "top"), ((60, 1e3), (200, 1e6)))
+def test_safeguarded_search_when_lanczos_falls_short(n, top, rng):
+    # The lowest eigenvalue -1 sits next to a cluster starting at -0.99, under a spread
+    # up to ``top``: 20 Lanczos steps leave it short by a fraction of a percent, the
+    # first trial fails, and the search must still end inside its bracket.
+    mu = np.concatenate(([-1.0], np.linspace(-0.99, top, n - 1)))
+    q = np.linalg.qr(rng.normal(size=(n, n)))[0]
+    h = (q * mu) @ q.T
+    h = 0.5 * (h + h.T)
+    model = Model(value=0.0, g=rng.normal(size=n), rows=np.eye(n), drows=h, scale=1.0)
+    damping = Damping(lambda_max=0.0)
+    steps = [newton_step(model, damping, backend=b) for b in BACKENDS]
+    for step in steps:
+        check_safeguarded_lambda(damping, model, step)
+        assert step.factorizations > 3  # the first trial failed
+        lo, hi = step.bracket
+        assert lo < 1.0 / FIRST_TRIAL
+    assert_same_step(model, *steps)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_safeguarded_non_finite_hessian_raises_a_numerical_error(backend, rng):
+    model = random_h_model(rng, 6, "indefinite")
+    bad = model.drows.copy()
+    bad[0, 0] = np.nan
+    broken = Model(value=0.0, g=model.g, rows=model.rows, drows=bad, scale=model.scale)
+    with pytest.raises(FloatingPointError):
+        newton_step(broken, Damping(lambda_max=0.0), backend=backend)

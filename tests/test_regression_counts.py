@@ -57,8 +57,10 @@ def test_scene_as_shipped_paper_step_newton():
 
 
 def test_reproduction_safeguarded_newton_settles():
+    # 19 -> 18 with the Cholesky-only positive-definite rule (solver/newton.py): on
+    # indefinite steps the shift is within 1.001 of 2 |mu_min| instead of exactly it.
     r = run(load_test2("paper_c1"), stop_at_goal=False, max_iterations=200)
-    assert (r.reason, r.goal_iteration, r.iterations, r.safety_cuts) == ("settled", 12, 19, 0)
+    assert (r.reason, r.goal_iteration, r.iterations, r.safety_cuts) == ("settled", 12, 18, 0)
 
 
 @pytest.mark.parametrize(

@@ -32,18 +32,58 @@ with ``sigma_min = min |mu_i|`` and ``eps = epsilon * scale``.
   its globalisation from the line search, sets ``lambda_max = 0``, so near the goal
   it is plain Newton and converges fast.
 
-Cost. When the DLS term is off (``lambda_max = 0``) the rule gives ``floor * scale``
-whenever H is positive definite. A Cholesky factorisation of ``H + floor * scale * I``
-tests that in O(nq^3 / 3) and also solves the step. Only when it fails (H indefinite)
-is the spectrum computed; the shift term it leaves out is then below
-``2 * floor * scale``. The spectrum is that of ``S = Q^T H Q = (B Q)^T (D B Q)``, with
-Q an orthonormal basis of range(B^T) from a rank-revealing (pivoted) QR: r x r with
-r = rank B <= min(K, nq), and g lies in range(Q), so the step is ``-Q (S + lambda I)^-1
-Q^T g``. When K >= nq the rows nearly always span all joints, so the dense nq x nq
-spectrum is used unless it has an eigenvalue below 1e-10 of its largest (then the
-basis decides). With the curvature term, which couples every joint, it is dense. Up to
-32 joints, one dense eigendecomposition does it all: eigenvectors with ``|B v|`` below
-1e-10 of the largest are the directions outside the span, and are dropped.
+Cost, and where the spectrum is computed. Only the ``paper`` policy's DLS term needs
+eigenvalues (sigma_min); the safeguarded policy (``lambda_max = 0``) needs only the
+definiteness term, and gets it from Cholesky factorisations, with no eigendecomposition
+(below).
+
+- ``lambda_max > 0`` (the paper's DLS rule): the spectrum on the span of the task rows.
+  It is that of ``S = Q^T H Q = (B Q)^T (D B Q)``, with Q an orthonormal basis of
+  range(B^T) from a rank-revealing (pivoted) QR: r x r with r = rank B <= min(K, nq),
+  and g lies in range(Q), so the step is ``-Q (S + lambda I)^-1 Q^T g``. When K >= nq
+  the rows nearly always span all joints, so the dense nq x nq spectrum is used unless
+  it has an eigenvalue below 1e-10 of its largest (then the basis decides). With the
+  curvature term, which couples every joint, it is dense. Up to 32 joints, one dense
+  eigendecomposition does it all: eigenvectors with ``|B v|`` below 1e-10 of the
+  largest are the directions outside the span, and are dropped. This path runs the
+  same NumPy/LAPACK code whichever backend ``NEWTONAPF_KERNELS`` selects.
+- ``lambda_max = 0`` (safeguarded): the rule is ``lambda = lambda_0 + shift * t`` with
+  ``lambda_0 = floor * scale + extra`` and ``t`` an estimate of ``max(0, -mu_1)`` from
+  above. Since H vanishes outside range(B^T), its negative eigenvalues are those on the
+  span, so ``-mu_1`` is the dense one (with the curvature term it is dense anyway).
+
+Definiteness search (``lambda_max = 0``), at most a few O(nq^3 / 3) factorisations:
+
+1. Cholesky of ``H + lambda_0 I``. If it succeeds, ``t = 0`` and that factor solves the
+   step: ``lambda = lambda_0``, as the rule gives whenever ``mu_1 > -lambda_0``.
+2. Otherwise ``t* = -mu_1 >= lambda_0``, and the failed pivot exposes a direction x
+   with ``x^T (H + lambda_0 I) x <= 0`` (``x = (-A11^-1 a, 1, 0, ...)`` from the leading
+   factored block). Its Rayleigh quotient, improved by Lanczos on H from x
+   (``LANCZOS_STEPS`` steps, full reorthogonalisation; the smallest Ritz value of the
+   tridiagonal comes from Sturm-count bisection), gives ``lo = max(lambda_0, -theta)
+   <= t*``: every Rayleigh quotient is >= mu_1. Gershgorin gives
+   ``hi = max_i (sum_(j != i) |h_ij| - h_ii) >= t*``.
+3. While ``hi > RATIO * lo`` (RATIO = 1.1), factor ``H + c I``, at
+   ``c = min(FIRST_TRIAL * lo, sqrt(lo hi))`` (FIRST_TRIAL = 1.001) on the first trial,
+   ``c = min(RATIO * lo, sqrt(lo hi))`` on the second and ``c = sqrt(lo hi)`` after
+   that: success proves ``t* < c``, so ``hi = c``; failure proves ``t* >= c``, so
+   ``lo = c``, or more if the failed pivot's direction has a lower Rayleigh quotient.
+4. ``t = hi``, and ``H + lambda I`` is factored once more to solve the step.
+
+So ``t* <= t <= RATIO * t*``: lambda is the exact rule ``shift * max(0, -mu_1)`` up to
+a factor in [1, 1.1] on the shift term, never below it, so ``H + lambda I`` keeps the
+margin ``lambda - |mu_1| >= (shift - 1) |mu_1|``. In practice 20 Lanczos steps pin
+``-mu_1`` far closer than 0.1% (on 120 planar and synthetic Hessians up to nq = 200,
+always), the first trial succeeds, and the search costs three factorisations in all
+with ``t <= 1.001 t*``. (The loop stops after ``MAX_TRIALS`` trials; t is then a proven
+upper bound that may be looser.) The constants live in :mod:`newtonapf.kernels.linalg`,
+which runs the same rule compiled when ``NEWTONAPF_KERNELS`` is ``numba`` (the default);
+the NumPy code here is the reference, and the two agree step for step: the same LAPACK
+``dpotrf`` decides every trial, on matrices equal to rounding, and lambda agrees to
+rounding. The
+solves differ in rounding only; where ``H + lambda I`` is ill-conditioned (a singular H
+damped by the floor alone has condition ~1 / floor) that difference is ~eps / floor
+relative along H's null directions, which change no active potential.
 """
 
 from __future__ import annotations
@@ -51,10 +91,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import lapack
+from scipy.linalg import eigvalsh_tridiagonal, lapack, solve_triangular
 
+from newtonapf import kernels
 from newtonapf.assembly import Model
-from newtonapf.errors import InputError
+from newtonapf.errors import InputError, UnknownNameError
+from newtonapf.kernels.linalg import (
+    FIRST_TRIAL,
+    LANCZOS_STEPS,
+    MAX_TRIALS,
+    RATIO,
+    safeguarded_step,
+)
 
 
 @dataclass(frozen=True)
@@ -105,15 +153,22 @@ class NewtonStep:
     Attributes:
         dq: (nq,) the step ``-(H + lambda I)^-1 g`` [rad].
         damping: The lambda used.
-        mu_min: Smallest eigenvalue of H on the span of g's task rows; None when the
-            Cholesky test showed H positive definite and no spectrum was needed.
+        mu_min: Smallest eigenvalue of H on the span of g's task rows; None when no
+            spectrum was computed (the safeguarded rule never computes one).
         mu_max: Largest eigenvalue there, or None likewise.
+        bracket: ``(lo, hi)`` with ``lo <= -mu_min <= hi``, from the definiteness search
+            of the safeguarded rule; None when it did not run (``H + lambda_0 I`` was
+            positive definite, or the spectrum was computed).
+        factorizations: Cholesky factorisations of an nq x nq matrix that the
+            definiteness search made, the solve included (0 on the spectral path).
     """
 
     dq: np.ndarray
     damping: float
     mu_min: float | None
     mu_max: float | None
+    bracket: tuple[float, float] | None = None
+    factorizations: int = 0
 
 
 def _eigvalsh(s: np.ndarray) -> np.ndarray:
@@ -152,6 +207,123 @@ def _span_basis(b: np.ndarray) -> np.ndarray:
     return q[:, : max(rank, 1)]
 
 
+def _pivot_direction(h: np.ndarray, u: np.ndarray, info: int) -> tuple[np.ndarray, float]:
+    """(unit x, x^T h x) of the direction a failed Cholesky of ``h + c I`` exposes.
+
+    ``u`` is LAPACK's partial upper factor, valid on the leading ``info - 1`` block:
+    ``U11^T U11 = A11``, and with ``a`` the column above the failing pivot,
+    ``x = (-A11^-1 a, 1, 0, ...)`` has ``x^T (h + c I) x`` equal to that pivot, <= 0.
+    """
+    n = h.shape[0]
+    j = info - 1
+    x = np.zeros(n)
+    if j > 0:
+        u11 = u[:j, :j]
+        y = solve_triangular(u11, h[:j, j], trans="T", lower=False, check_finite=False)
+        x[:j] = -solve_triangular(u11, y, lower=False, check_finite=False)
+    x[j] = 1.0
+    x /= np.sqrt(x @ x)
+    return x, float(x @ (h @ x))
+
+
+def _lanczos_min(h: np.ndarray, x: np.ndarray, steps: int, hnorm: float) -> float:
+    """Smallest Ritz value of h on the Krylov space of x (>= its smallest eigenvalue).
+
+    Full reorthogonalisation (two Gram-Schmidt passes); stops early on an invariant
+    subspace. The tridiagonal's smallest eigenvalue is found by bisection (LAPACK dstebz).
+    """
+    n = h.shape[0]
+    k = min(steps, n)
+    q = np.zeros((k, n))
+    alpha = np.zeros(k)
+    beta = np.zeros(k)
+    q[0] = x / np.sqrt(x @ x)
+    m = 0
+    for j in range(k):
+        m = j + 1
+        w = h @ q[j]
+        alpha[j] = q[j] @ w
+        for _ in range(2):
+            w -= (q[:m] @ w) @ q[:m]
+        b = float(np.sqrt(w @ w))
+        if j == k - 1 or b <= 1e-13 * hnorm:
+            break
+        beta[j] = b
+        q[j + 1] = w / b
+    if m == 1:
+        return float(alpha[0])
+    return float(
+        eigvalsh_tridiagonal(alpha[:m], beta[: m - 1], select="i", select_range=(0, 0))[0]
+    )
+
+
+def _definite_step(
+    h: np.ndarray, g: np.ndarray, lam0: float, shift: float
+) -> tuple[np.ndarray, float, tuple[float, float] | None, int]:
+    """The safeguarded rule (module docstring): (dq, lambda, bracket, factorisations)."""
+    if not (np.all(np.isfinite(h)) and np.all(np.isfinite(g))):
+        raise FloatingPointError("the Hessian or gradient is not finite")
+    n = h.shape[0]
+    diag = np.diag_indices(n)
+
+    def factor(c: float) -> tuple[np.ndarray, int]:
+        a = h.copy()
+        a[diag] += c
+        u, info = lapack.dpotrf(a, lower=0, clean=0, overwrite_a=1)
+        return u, int(info)
+
+    u, info = factor(lam0)
+    if info == 0:
+        x, _ = lapack.dpotrs(u, -g, lower=0)
+        return x, lam0, None, 1
+    nfact = 1
+    x, rq = _pivot_direction(h, u, info)
+    lo = max(lam0, -rq)
+    absh = np.abs(h)
+    hi = float(np.max(absh.sum(axis=1) - np.diag(absh) - np.diag(h)))
+    hnorm = float(np.max(absh.sum(axis=1)))
+    lo = max(lo, -_lanczos_min(h, x, LANCZOS_STEPS, hnorm))
+    hi = max(hi, lo)
+    trials = 0
+    while hi > RATIO * lo and trials < MAX_TRIALS:
+        if trials == 0:
+            c = min(FIRST_TRIAL * lo, float(np.sqrt(lo * hi)))
+        elif trials == 1:
+            c = min(RATIO * lo, float(np.sqrt(lo * hi)))
+        else:
+            c = float(np.sqrt(lo * hi))
+        trials += 1
+        u, info = factor(c)
+        nfact += 1
+        if info == 0:
+            hi = c
+        else:
+            lo = max(lo, c, -_pivot_direction(h, u, info)[1])
+    lam = lam0 + shift * hi
+    u, info = factor(lam)
+    nfact += 1
+    if info != 0:  # pragma: no cover - lambda > -mu_min by construction
+        raise FloatingPointError("damped Hessian is not positive definite")
+    x, _ = lapack.dpotrs(u, -g, lower=0)
+    return x, lam, (lo, hi), nfact
+
+
+def _compiled_step(
+    h: np.ndarray, g: np.ndarray, lam0: float, shift: float
+) -> tuple[np.ndarray, float, tuple[float, float] | None, int]:
+    """:func:`_definite_step` through :func:`newtonapf.kernels.linalg.safeguarded_step`."""
+    dq = np.empty(g.shape[0])
+    # Fresh, writable, C-ordered float64 arrays: the one signature the cache holds (a
+    # read-only or strided array would make numba compile another specialisation).
+    lam, lo, hi, nfact, ok = safeguarded_step(
+        np.array(h, dtype=float, order="C"), np.array(g, dtype=float, order="C"),
+        float(lam0), float(shift), dq,
+    )
+    if not ok:  # a non-finite h or g (or, in theory, a failed final factorisation)
+        raise FloatingPointError("the Hessian is not finite or not positive definite")
+    return dq, lam, (None if nfact == 1 else (lo, hi)), nfact
+
+
 def _spd_solve(a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
     """``a^-1 b`` by Cholesky (a is overwritten), or None if a is not positive definite."""
     c, info = lapack.dpotrf(a, lower=0, clean=0, overwrite_a=1)
@@ -161,15 +333,27 @@ def _spd_solve(a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
     return x
 
 
-def newton_step(model: Model, damping: Damping, extra: float = 0.0) -> NewtonStep:
+def newton_step(
+    model: Model, damping: Damping, extra: float = 0.0, backend: str | None = None
+) -> NewtonStep:
     """The damped Newton step for ``model``, with lambda from :class:`Damping`.
 
     ``extra`` [same units as lambda] is added to the rule's lambda; the safeguarded
     policy uses it for its Levenberg-Marquardt adaptation.
 
-    The spectrum is computed only when the rule needs it, on the span of the task rows
-    (dense, over all joints, with the curvature term); the solve itself is a Cholesky
-    factorisation of a matrix that the rule has made positive definite.
+    With ``lambda_max = 0`` (safeguarded) lambda comes from the definiteness search of
+    the module docstring, Cholesky factorisations only; otherwise from the spectrum on
+    the span of the task rows (dense, over all joints, with the curvature term). The
+    solve itself is a Cholesky factorisation of a matrix that the rule has made
+    positive definite.
+
+    Args:
+        model: The local model; only ``hessian``, ``g``, ``rows``, ``drows``, ``scale``
+            and ``curvature`` are used.
+        damping: The rule's parameters.
+        extra: Added to lambda [J/rad^2].
+        backend: ``numba`` or ``numpy`` for the safeguarded rule; None reads
+            ``NEWTONAPF_KERNELS`` (:func:`newtonapf.kernels.backend_name`).
     """
     g = model.g
     nq = g.shape[0]
@@ -179,12 +363,13 @@ def newton_step(model: Model, damping: Damping, extra: float = 0.0) -> NewtonSte
         return NewtonStep(np.zeros(nq), 0.0, 0.0, 0.0)
     diag = np.diag_indices(nq)
     if damping.lambda_max == 0.0:
-        lam = damping.floor * model.scale + extra
-        h = model.hessian
-        h[diag] += lam
-        x = _spd_solve(h, g)
-        if x is not None:
-            return NewtonStep(-x, lam, None, None)
+        lam0 = damping.floor * model.scale + extra
+        name = kernels.backend_name() if backend is None else backend
+        if name not in kernels.BACKENDS:
+            raise UnknownNameError("backend", name, kernels.BACKENDS)
+        solve = _compiled_step if name == "numba" else _definite_step
+        dq, lam, bracket, nfact = solve(model.hessian, g, lam0, damping.shift)
+        return NewtonStep(dq, lam, None, None, bracket, nfact)
     if nq <= _SMALL:
         # One symmetric eigendecomposition gives the spectrum and the step. Eigenvectors
         # the task rows do not see (|B v| ~ 0) are directions g has no component along:
