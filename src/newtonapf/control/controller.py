@@ -119,6 +119,8 @@ class Controller:
         self.method = method
         self.ticks = 0
         self.recoveries = 0
+        self.failures = 0
+        """Ticks whose model or step was not finite: they command no motion."""
         self.last: TickReport | None = None
 
     def step(self, q: np.ndarray) -> np.ndarray:
@@ -150,6 +152,7 @@ class Controller:
                 out = self.stepper.step(ev)
                 dq, cuts = out.dq, out.cuts
             except NumericalError:
+                self.failures += 1
                 dq = np.zeros(self.problem.nq)
         qdot = dq / self.dt
         if not np.all(np.isfinite(qdot)):  # pragma: no cover - guarded above
