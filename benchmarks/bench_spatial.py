@@ -14,14 +14,23 @@ every forbidden zone (``Problem.check_start`` passes). The fields are those of
 (rho0 = 0.03 m, rho1 = 0.13 m), self-collision (0.01 m, 0.05 m) and joint limits
 (0.0 rad, 0.15 rad; for robots that have limits), profile ``paper_c1``.
 
-- iiwa14 (7 joints, 8 capsules) with 10 spheres; the issue's target is <= 100 us per
+- iiwa14 (7 joints, 8 capsules) with 10 spheres; issue 6's target is <= 40 us per
   Newton iteration on one core;
 - panda (7 joints, 15 capsules) with 10 spheres;
 - a 50-link spatial chain (``kinematics.chain.spatial_chain``, 0.1 m links of radius
   0.02 m, no joint limits) with 20 spheres.
 
-Usage: ``python benchmarks/bench_spatial.py [--repeat 2000] [--profile]``. Prints a
-markdown table of medians with the machine and versions; ``--profile`` adds the top
+The first table is the issue's target table (issue 6) for spatial robots, both
+backends timed in the same run: the compiled path (numba, the default) and the NumPy
+reference path (``NEWTONAPF_KERNELS=numpy``); ratio = reference / compiled:
+
+- iiwa14, 10 spheres, self-collision, limits: one Newton iteration;
+- ``plan scenes/iiwa_spheres.toml``: ``seconds_per_iteration`` of ``solve`` with the
+  scene's settings (compilation excluded: it happens when the Problem is built);
+- 50-link spatial chain, 20 spheres: one Newton iteration.
+
+Usage: ``python benchmarks/bench_spatial.py [--repeat 2000] [--profile]``. Prints
+markdown tables of medians with the machine and versions; ``--profile`` adds the top
 functions of the iiwa14 Newton iteration by own time (cProfile).
 """
 
@@ -44,7 +53,16 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_planar import RHO0, RHO1, machine, median_us, time_iteration  # noqa: E402
+from bench_planar import (  # noqa: E402
+    RHO0,
+    RHO1,
+    machine,
+    median_us,
+    numba_version,
+    seconds_per_iteration,
+    time_iteration,
+    with_backend,
+)
 
 from newtonapf.defaults import default_k_rep  # noqa: E402
 from newtonapf.fields import (  # noqa: E402
@@ -70,8 +88,6 @@ JL_RHO0, JL_RHO1 = 0.0, 0.15
 """Joint-limit forbidden and influence distances [rad]."""
 PROFILE = "paper_c1"
 K_ATT = 1.0
-TARGET_US = 100.0
-"""The issue's target for one iiwa14 Newton iteration on one core [us]."""
 
 
 def fields_for(robot: PinocchioRobot) -> list[Field]:
@@ -190,19 +206,55 @@ def profile_newton(problem: Problem, q: np.ndarray, n: int = 20000, top: int = 1
     return "\n".join(lines)
 
 
+TARGETS = {
+    "iiwa14, 10 spheres, self-collision, limits: one Newton iteration [us]": 40.0,
+    "plan scenes/iiwa_spheres.toml: seconds_per_iteration [us]": 150.0,
+    "50-link spatial chain, 20 spheres: one Newton iteration [us]": 150.0,
+}
+
+
+def target_rows(scenes: dict, repeat: int):
+    """(case, compiled [us], reference [us], note) for each row of the target table."""
+    from importlib.resources import files
+
+    from newtonapf.scene.load import load_scene
+
+    keys = list(TARGETS)
+    for key, name in ((keys[0], "iiwa14"), (keys[2], "chain 50")):
+        problem, q = scenes[name]
+        fast = time_iteration(with_backend(problem, "numba"), q, repeat)
+        ref = time_iteration(with_backend(problem, "numpy"), q, repeat)
+        yield key, fast["newton"], ref["newton"], f"{fast['rows']} H rows"
+    sc = load_scene(files("newtonapf") / "scenes" / "iiwa_spheres.toml")
+    row = []
+    for backend in ("numba", "numpy"):
+        t, r = seconds_per_iteration(with_backend(sc.problem, backend), sc.q0, sc.settings)
+        row.append(1e6 * t)
+    yield keys[1], row[0], row[1], f"{r.iterations} it, {r.reason}"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Print the table (and the profile)."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeat", type=int, default=2000)
     p.add_argument("--profile", action="store_true", help="profile the iiwa14 iteration")
     args = p.parse_args(argv)
-    print(f"Machine: {machine()}, pinocchio {pin.__version__}, coal {coal.__version__}")
-    print("Medians of one iteration [us]; ratio = Newton / gradient, same run. Active: "
-          "obstacle + self pairs within rho1, joints within the limit band.\n")
+    print(f"Machine: {machine()}, pinocchio {pin.__version__}, coal {coal.__version__}, "
+          f"numba {numba_version()}")
+    scenes = cases()
+    print("Issue 6 targets, both backends in this run (medians; ratio = NumPy reference / "
+          "compiled):\n")
+    print("| case | compiled | NumPy reference | ratio | target | |")
+    print("|---|---|---|---|---|---|")
+    for case, fast, ref, note in target_rows(scenes, args.repeat):
+        print(f"| {case} | {fast:.1f} | {ref:.1f} | {ref / fast:.1f}x | "
+              f"<= {TARGETS[case]:g} | {note} |")
+        sys.stdout.flush()
+    print("\nDefault backend. Medians of one iteration [us]; ratio = Newton / gradient, "
+          "same run. Active: obstacle + self pairs within rho1, joints within the limit band.\n")
     print("| robot | joints | capsules | spheres | active pairs | active joints | H rows "
           "| Newton [us] | gradient [us] | ratio | step check [us] |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
-    scenes = cases()
     for name, (problem, q) in scenes.items():
         r = time_iteration(problem, q, args.repeat)
         print(f"| {name} | {r['nq']} | {r['links']} | {r['m']} | "

@@ -26,6 +26,8 @@ class Model:
         curvature: (nq, nq) arm-curvature term, or None for the paper's Hessian.
         scale: Trace of the goal fields' joint-space Hessian ``sum J^T hess J`` [J/rad^2]:
             the curvature scale that damping is measured against.
+        h: (nq, nq) ``B^T (D B)`` already assembled (symmetric), by the compiled path;
+            None to form it from the rows on demand.
     """
 
     value: float
@@ -34,20 +36,28 @@ class Model:
     drows: np.ndarray
     curvature: np.ndarray | None = None
     scale: float = 1.0
+    h: np.ndarray | None = None
 
     def restricted(self, free: np.ndarray) -> Model:
         """The model over the joints in ``free`` (a (nq,) mask), the others held still."""
         curvature = None if self.curvature is None else self.curvature[np.ix_(free, free)]
+        h = None if self.h is None else self.h[np.ix_(free, free)]
         return Model(
             self.value, self.g[free], self.rows[:, free], self.drows[:, free], curvature,
-            self.scale,
+            self.scale, h,
         )
 
     @property
     def hessian(self) -> np.ndarray:
-        """(nq, nq) ``sum J^T hess u J`` (eq. 3), plus the curvature term if present."""
-        h = self.rows.T @ self.drows
-        h = 0.5 * (h + h.T)
+        """(nq, nq) ``sum J^T hess u J`` (eq. 3), plus the curvature term if present.
+
+        A fresh array every time: callers may modify it.
+        """
+        if self.h is not None:
+            h = self.h.copy()
+        else:
+            h = self.rows.T @ self.drows
+            h = 0.5 * (h + h.T)
         return h if self.curvature is None else h + self.curvature
 
 

@@ -6,6 +6,7 @@ readable reference path.
 :func:`compile_problem` returns an object with ``evaluate(q, value) -> Evaluation`` and
 ``model(ev, hessian) -> Model`` that :class:`newtonapf.problem.Problem` delegates to, or
 None when the problem is not covered by the kernels (it then uses the reference path).
+See ``docs/kernels.md`` for what is covered.
 """
 
 from __future__ import annotations
@@ -14,8 +15,12 @@ import os
 from typing import Any
 
 from newtonapf.errors import UnknownNameError
+from newtonapf.kernels import cache as _cache
 
 BACKENDS = ("numba", "numpy")
+
+# Before numba is imported anywhere through this package.
+_cache.configure()
 
 
 def backend_name() -> str:
@@ -27,5 +32,33 @@ def backend_name() -> str:
 
 
 def compile_problem(problem: Any) -> Any | None:
-    """The compiled evaluator of ``problem``, or None for the reference path."""
-    return None
+    """The compiled evaluator of ``problem``, or None for the reference path.
+
+    The kernels are compiled (or loaded from the cache) here, by a warm-up call, never
+    inside the run loop; the first compilation in a process with a cold cache prints one
+    line on stderr.
+    """
+    if backend_name() == "numpy":
+        return None
+    from newtonapf.kernels.planar_problem import PlanarKernel
+    from newtonapf.kernels.spatial_problem import SpatialKernel
+
+    for cls in (PlanarKernel, SpatialKernel):
+        if cls.supports(problem):
+            break
+    else:
+        return None
+    kernel = cls(problem)
+    if not _warm(kernel) and not all(_cache.is_cached(k) for k in kernel.kernels()):
+        _cache.announce_compile()
+    kernel.warm_up()
+    _WARM.add(type(kernel))
+    return kernel
+
+
+_WARM: set[type] = set()
+
+
+def _warm(kernel: Any) -> bool:
+    """Whether this process has already compiled or loaded ``kernel``'s functions."""
+    return type(kernel) in _WARM

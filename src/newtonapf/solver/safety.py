@@ -7,6 +7,10 @@ define it, so a pair with clearance c cannot reach its forbidden zone before
 ``t + c / b`` (``c / (b_a + b_b)`` for a self pair), where b bounds each link's speed
 along the path. Advancing by that amount and re-measuring proves a step safe, or finds
 how far it is safe.
+
+With the compiled path (:mod:`newtonapf.kernels`) the advancement runs in one kernel
+call, the same algorithm on the same distances; the evaluation at the end point, which
+is the next iterate's, is the problem's own.
 """
 
 from __future__ import annotations
@@ -59,6 +63,15 @@ def step_is_safe(
         evals: Distance queries made.
     """
     q0 = start.state.q
+    kernel = getattr(problem, "_kernel", None)
+    if kernel is not None and hasattr(kernel, "step_clear"):
+        clear, evals = kernel.step_clear(start, dq, max_evals)
+        if not clear:
+            return False, None, evals
+        end = problem.evaluate(q0 + dq)
+        if not end.clearance.safe:
+            return False, None, evals + 1
+        return True, end, evals + 1
     robot = problem.robot
     if robot.has_limits and joint_fraction(robot.lower, robot.upper, q0, dq) < 1.0:
         return False, None, 0
