@@ -7,7 +7,9 @@ by their velocities, integrating the command) is not timed.
 
 Scenes are seeded: M spheres of radius 4-6 cm placed with their surfaces 6-15 cm from
 random points of the arm at its start, moving in random directions at 0.02-0.1 m/s,
-with self-collision and joint limits (the scene defaults). The issue's target for
+their paths at least 0.3 m from the base's vertical axis (nearer the base the links can
+barely move, and no controller can outrun an obstacle there), with self-collision and
+joint limits (the scene defaults). The issue's target for
 iiwa14 or Panda with 10 moving spheres is p50 <= 100 us and p99 <= 300 us.
 
 Usage: ``python benchmarks/bench_controller.py [--ticks 2000]``. Prints a markdown table
@@ -41,8 +43,14 @@ from newtonapf.scene import load_scene, scene_from_dict  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def random_spheres(base: dict, m: int, seed: int) -> tuple[dict, np.ndarray]:
-    """``base`` with m spheres near the arm at its start, and their velocities (m, 3)."""
+def random_spheres(
+    base: dict, m: int, seed: int, seconds: float = 2.0
+) -> tuple[dict, np.ndarray]:
+    """``base`` with m spheres near the arm at its start, and their velocities (m, 3).
+
+    Each sphere starts at least ``0.3 + 0.1 * seconds`` m from the base's vertical axis
+    and moves at most 0.1 m/s, so its path stays 0.3 m from it for ``seconds``.
+    """
     rng = np.random.default_rng(seed)
     scene = scene_from_dict(base)
     state = scene.problem.robot.state(scene.q0)
@@ -55,6 +63,10 @@ def random_spheres(base: dict, m: int, seed: int) -> tuple[dict, np.ndarray]:
         u /= np.linalg.norm(u)
         radius = float(rng.uniform(0.04, 0.06))
         c = p + u * (r[k] + radius + rng.uniform(0.06, 0.15))
+        # Links near the base can barely move: keep every path 0.3 m from its axis, the
+        # issue's condition for an obstacle the arm can outrun.
+        if np.linalg.norm(c[:2]) < 0.3 + 0.1 * seconds:
+            continue
         trial = {**base, "obstacles": [*spheres, {"type": "sphere", "center": c.tolist(),
                                                   "radius": radius}]}
         try:
@@ -120,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
                    "goal": {"position": [0.5, -0.2, 0.3]}}),
     ]
     for name, base in rows:
-        scene_dict, v = random_spheres(base, 10, seed=7)
+        scene_dict, v = random_spheres(base, 10, seed=7, seconds=args.ticks / 1000.0)
         r = time_ticks(scene_dict, v, args.ticks)
         nq = scene_from_dict(scene_dict).problem.nq
         print(f"| {name} | {nq} | 10 | {r['pairs']:.1f} | {r['p50']:.1f} | {r['p99']:.1f} "

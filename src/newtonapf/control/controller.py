@@ -14,6 +14,7 @@ from newtonapf.kinematics.base import Robot
 from newtonapf.problem import Evaluation, Problem
 from newtonapf.solver.directions import METHODS, make_direction
 from newtonapf.solver.newton import Damping
+from newtonapf.solver.safety import step_is_safe
 from newtonapf.solver.stepper import NumericalError, Stepper
 
 DEFAULT_VELOCITY = 1.0
@@ -121,7 +122,32 @@ class Controller:
         self.recoveries = 0
         self.failures = 0
         """Ticks whose model or step was not finite: they command no motion."""
+        self.evasions = 0
+        """Ticks where no cut of the descent step was safe among moving obstacles."""
         self.last: TickReport | None = None
+
+    def _evade(self, ev: Evaluation) -> np.ndarray:
+        """The tick when no cut of the descent step is safe among moving obstacles.
+
+        Holding still is no answer when an obstacle is coming in: the tick moves at full
+        speed along the gradient of the clearances that the obstacles' travel over a few
+        ticks threatens (:func:`recovery_direction` with that margin), halved until the
+        moving check passes, or at full speed when none does. Counted in
+        :attr:`evasions`.
+        """
+        self.evasions += 1
+        world = self.problem.world
+        travel = float(np.max(np.linalg.norm(world.obstacle_velocities, axis=1))) * self.dt
+        d = recovery_direction(self.problem, ev, margin=4.0 * travel + 1e-4)
+        dq = full_speed(d, self.max_joint_velocity * self.dt)
+        for cut in range(self.policy.max_cuts + 1):
+            trial = dq * 0.5**cut
+            if step_is_safe(self.problem, ev, trial, duration=self.dt)[0]:
+                dq = trial
+                break
+        self.policy.previous = dq
+        self.stepper.direction.failed()
+        return dq
 
     def step(self, q: np.ndarray) -> np.ndarray:
         """The joint velocity command of one tick at configuration ``q`` [rad/s].
@@ -151,6 +177,8 @@ class Controller:
             try:
                 out = self.stepper.step(ev)
                 dq, cuts = out.dq, out.cuts
+                if not out.accepted and np.any(self.problem.world.obstacle_velocities):
+                    dq = self._evade(ev)
             except NumericalError:
                 self.failures += 1
                 dq = np.zeros(self.problem.nq)

@@ -19,12 +19,14 @@ _FLOOR = 1e-3
 """Weight added to every violated term [m or rad], so that a pair just at its zone counts."""
 
 
-def recovery_direction(problem: Problem, ev: Evaluation) -> np.ndarray:
+def recovery_direction(problem: Problem, ev: Evaluation, margin: float = 0.0) -> np.ndarray:
     """(nq,) joint direction that increases the violated clearances fastest [rad per unit].
 
     Args:
         problem: The problem.
-        ev: An evaluation whose clearance is not safe.
+        ev: An evaluation whose clearance is not safe, or is within ``margin`` of it.
+        margin: Clearance [m] (or [rad] for joints) below which a pair counts as
+            violated: 0 for a recovery, more to evade a pair that is about to be.
 
     Returns:
         The depth-weighted sum of the violated clearances' joint gradients; zeros when
@@ -34,7 +36,7 @@ def recovery_direction(problem: Problem, ev: Evaluation) -> np.ndarray:
     d = np.zeros(problem.nq)
     c = ev.prox.obstacle
     if len(c):
-        depth = problem.rho0 - c.rho
+        depth = problem.rho0 + margin - c.rho
         bad = np.nonzero(depth >= 0.0)[0]
         if bad.size:
             jac = state.point_jacobians(c.link[bad], c.point[bad])
@@ -42,7 +44,7 @@ def recovery_direction(problem: Problem, ev: Evaluation) -> np.ndarray:
             d += np.einsum("mkn,mk->n", jac, w)
     s = ev.prox.self_contacts
     if len(s):
-        depth = problem.self_rho0 - s.rho
+        depth = problem.self_rho0 + margin - s.rho
         bad = np.nonzero(depth >= 0.0)[0]
         if bad.size:
             jac = state.point_jacobians(s.link[bad], s.point[bad])
@@ -53,8 +55,8 @@ def recovery_direction(problem: Problem, ev: Evaluation) -> np.ndarray:
     if robot.has_limits:
         pole = problem.joint_rho0 or 0.0
         q = state.q
-        low = (robot.lower + pole) - q
-        high = q - (robot.upper - pole)
+        low = (robot.lower + pole + margin) - q
+        high = q - (robot.upper - pole - margin)
         d += np.where(low >= 0.0, low + _FLOOR, 0.0)
         d -= np.where(high >= 0.0, high + _FLOOR, 0.0)
     return d

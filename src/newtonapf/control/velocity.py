@@ -97,7 +97,7 @@ class VelocityStep(StepPolicy):
             return StepOutcome(False, ev, np.zeros_like(dq), lam, 0, 0, model)
         for cut in range(self.max_cuts + 1):
             trial = clamp_to_limits(problem, q, dq * 0.5**cut)
-            ok, end, _ = step_is_safe(problem, ev, trial)
+            ok, end, _ = step_is_safe(problem, ev, trial, duration=self.dt)
             if ok:
                 direction.accepted(trial, cut)
                 self.previous = trial

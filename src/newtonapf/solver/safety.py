@@ -46,7 +46,11 @@ def joint_fraction(lower: np.ndarray, upper: np.ndarray, q: np.ndarray, dq: np.n
 
 
 def step_is_safe(
-    problem: Problem, start: Evaluation, dq: np.ndarray, max_evals: int = 64
+    problem: Problem,
+    start: Evaluation,
+    dq: np.ndarray,
+    max_evals: int = 64,
+    duration: float | None = None,
 ) -> tuple[bool, Evaluation | None, int]:
     """Whether the straight joint path from ``start.state.q`` over ``dq`` stays clear.
 
@@ -55,13 +59,19 @@ def step_is_safe(
         start: Evaluation at the start of the step (must be safe).
         dq: (nq,) the step [rad].
         max_evals: Give up (report unsafe) after this many distance queries.
+        duration: Wall time the step takes [s] (a control tick). With it, the obstacles
+            move by their velocities (``World.obstacle_velocities``) over the step, and
+            the check accounts for it (see :func:`moving_step_is_safe`).
 
     Returns:
         safe: True when every pair keeps ``rho > rho0`` along the whole path and every
             joint stays inside its limits.
-        end: Evaluation at the end of the step when safe, else None.
+        end: Evaluation at the end of the step when safe, else None (with ``duration``,
+            measured with the obstacles where they are at the step's end).
         evals: Distance queries made.
     """
+    if duration is not None and np.any(problem.world.obstacle_velocities):
+        return moving_step_is_safe(problem, start, dq, duration, max_evals)
     q0 = start.state.q
     kernel = getattr(problem, "_kernel", None)
     if kernel is not None and hasattr(kernel, "step_clear"):
@@ -100,6 +110,79 @@ def step_is_safe(
         bound = np.minimum(bound, rest)
     end = problem.evaluate(q0 + dq)
     evals += 1
+    if not end.clearance.safe:
+        return False, None, evals
+    return True, end, evals
+
+
+def moving_step_is_safe(
+    problem: Problem, start: Evaluation, dq: np.ndarray, duration: float, max_evals: int = 64
+) -> tuple[bool, Evaluation | None, int]:
+    """:func:`step_is_safe` for a step taken while the obstacles move.
+
+    Over the step, obstacle j travels ``s_j = |v_j| * duration``, linearly in the step
+    fraction t. A link/obstacle clearance then falls at most at ``b_i + s_j`` per unit t
+    (the link's speed bound plus the obstacle's), so the time to contact of that pair is
+    ``c_ij / (b_i + s_j)``; self pairs are as before. Intermediate measurements move the
+    obstacles to where they are at t, and the world is put back as it was afterwards:
+    whoever drives the loop moves it for real.
+
+    Only the configuration-free motion bound is used (it holds from any state), which is
+    tight for the short steps of a control tick. When the bound proves the whole tick
+    clear at once (the common case), the world is not moved and the end point is
+    measured with the obstacles where they stand.
+    """
+    q0 = start.state.q
+    robot, world = problem.robot, problem.world
+    if robot.has_limits and joint_fraction(robot.lower, robot.upper, q0, dq) < 1.0:
+        return False, None, 0
+    p0 = world.obstacle_positions()
+    v = world.obstacle_velocities
+    travel = np.linalg.norm(v, axis=1) * duration
+    pairs = world.pairs
+    bound = robot.motion_bound(dq)
+
+    def time_to_contact(c: Clearance) -> float:
+        tau = np.inf
+        if c.pairs.size:
+            rate = bound[:, None] + travel[None, :]
+            m = rate > 0
+            if m.any():
+                tau = float(np.min(c.pairs[m] / rate[m]))
+        if c.self_pairs.size:
+            rel = bound[pairs[:, 0]] + bound[pairs[:, 1]]
+            m = rel > 0
+            if m.any():
+                tau = min(tau, float(np.min(c.self_pairs[m] / rel[m])))
+        return tau
+
+    def at(t: float) -> None:
+        world.update(p0 + t * duration * v)  # NaN rows (fixed groups) stay NaN
+
+    t, c, evals = 0.0, start.clearance, 0
+    if time_to_contact(c) >= 1.0:
+        # The bound proves the whole tick clear of the moving obstacles, its end
+        # included: the world need not be moved. The end is measured where it stands.
+        end = problem.evaluate(q0 + dq)
+        return (True, end, 1) if end.clearance.safe else (False, None, 1)
+    try:
+        while True:
+            tau = time_to_contact(c)
+            if t + tau >= 1.0:
+                break
+            if tau <= 1e-9 or evals >= max_evals:
+                return False, None, evals
+            t += tau
+            at(t)
+            c = problem.evaluate(q0 + t * dq, value=False).clearance
+            evals += 1
+            if not c.safe:
+                return False, None, evals
+        at(1.0)
+        end = problem.evaluate(q0 + dq)
+        evals += 1
+    finally:
+        world.update(p0)
     if not end.clearance.safe:
         return False, None, evals
     return True, end, evals
