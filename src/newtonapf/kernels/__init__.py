@@ -40,20 +40,39 @@ def compile_problem(problem: Any) -> Any | None:
     """
     if backend_name() == "numpy":
         return None
+    from newtonapf.kernels import linalg
     from newtonapf.kernels.planar_problem import PlanarKernel
     from newtonapf.kernels.spatial_problem import SpatialKernel
 
+    # The Newton direction runs compiled on every numba problem, covered or not.
     for cls in (PlanarKernel, SpatialKernel):
         if cls.supports(problem):
             break
     else:
+        _warm_linalg(linalg)
         return None
     kernel = cls(problem)
-    if not _warm(kernel) and not all(_cache.is_cached(k) for k in kernel.kernels()):
+    if not _warm(kernel) and not all(
+        _cache.is_cached(k) for k in [*kernel.kernels(), *linalg.kernels()]
+    ):
         _cache.announce_compile()
     kernel.warm_up()
+    _warm_linalg(linalg)
     _WARM.add(type(kernel))
     return kernel
+
+
+def _warm_linalg(linalg: Any) -> None:
+    """Compile or load the Newton direction's kernels once per process, outside any timing."""
+    if "linalg" in _WARM_NAMES:
+        return
+    if not all(_cache.is_cached(k) for k in linalg.kernels()):
+        _cache.announce_compile()  # once per process: silent if a kernel already said it
+    linalg.warm_up()
+    _WARM_NAMES.add("linalg")
+
+
+_WARM_NAMES: set[str] = set()
 
 
 _WARM: set[type] = set()
