@@ -61,3 +61,17 @@ def test_planresult_table_lists_every_field():
                                   "register_obstacle_type", "Field", "Terms", "summarize"])
 def test_guide_names_the_api_it_documents(name):
     assert any(re.search(rf"\b{name}\b", code) for code in blocks()), name
+
+
+def test_readme_snippets_run_and_do_what_they_say(tmp_path, monkeypatch, capsys):
+    # The README's short loop plans to the goal; its controller loop then runs 3000
+    # ticks among a moving obstacle without entering any forbidden zone.
+    readme = GUIDE.parents[1] / "README.md"
+    code = "\n".join(BLOCK.findall(readme.read_text()))
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {"__name__": "readme"}
+    exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102
+    assert capsys.readouterr().out.split()[0] == "goal"
+    ctl, problem, q = namespace["ctl"], namespace["problem"], namespace["q"]
+    assert ctl.ticks == 3000 and ctl.recoveries == 0
+    assert problem.evaluate(q).clearance.safe
