@@ -20,6 +20,15 @@ import numpy as np
 from newtonapf.problem import Clearance, Evaluation, Problem
 
 
+def _self_time_to_contact(c: Clearance, bound: np.ndarray, pairs: np.ndarray) -> float:
+    """Smallest step fraction after which some self pair could reach its forbidden zone."""
+    if not c.self_pairs.size:
+        return np.inf
+    rel = bound[pairs[:, 0]] + bound[pairs[:, 1]]
+    m = rel > 0
+    return float(np.min(c.self_pairs[m] / rel[m])) if m.any() else np.inf
+
+
 def _time_to_contact(c: Clearance, bound: np.ndarray, pairs: np.ndarray) -> float:
     """Smallest step fraction after which some pair could reach its forbidden zone."""
     tau = np.inf
@@ -27,12 +36,7 @@ def _time_to_contact(c: Clearance, bound: np.ndarray, pairs: np.ndarray) -> floa
     moving = bound > 0
     if links.size and moving.any():
         tau = min(tau, float(np.min(links[moving] / bound[moving])))
-    if c.self_pairs.size:
-        rel = bound[pairs[:, 0]] + bound[pairs[:, 1]]
-        m = rel > 0
-        if m.any():
-            tau = min(tau, float(np.min(c.self_pairs[m] / rel[m])))
-    return tau
+    return min(tau, _self_time_to_contact(c, bound, pairs))
 
 
 def joint_fraction(lower: np.ndarray, upper: np.ndarray, q: np.ndarray, dq: np.ndarray) -> float:
@@ -149,12 +153,7 @@ def moving_step_is_safe(
             m = rate > 0
             if m.any():
                 tau = float(np.min(c.pairs[m] / rate[m]))
-        if c.self_pairs.size:
-            rel = bound[pairs[:, 0]] + bound[pairs[:, 1]]
-            m = rel > 0
-            if m.any():
-                tau = min(tau, float(np.min(c.self_pairs[m] / rel[m])))
-        return tau
+        return min(tau, _self_time_to_contact(c, bound, pairs))
 
     def at(t: float) -> None:
         world.update(p0 + t * duration * v)  # NaN rows (fixed groups) stay NaN
