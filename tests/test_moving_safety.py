@@ -7,13 +7,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from conftest import build_problem
 from newtonapf.control import Controller
 from newtonapf.control.motion import ConstantVelocity, WorldMotion
 from newtonapf.control.simulate import simulate
 from newtonapf.kinematics import PlanarChain
 from newtonapf.solver.safety import step_is_safe
-
-from conftest import build_problem
 
 
 def _upright(center, speed=(0.0, 0.0)):

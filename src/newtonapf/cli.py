@@ -110,6 +110,22 @@ def build_parser() -> argparse.ArgumentParser:
                      help="write the run summary as JSON")
     _add_progress_flags(sim)
 
+    view = sub.add_parser(
+        "view", help="an interactive 3-D view of a scene in the browser",
+        description="Serve a live, draggable 3-D view of a scene (or replay a trajectory) "
+                    "to a web browser.",
+    )
+    view.add_argument("scene", type=Path, help="scene file (.toml)")
+    view.add_argument("--port", type=int, default=8080, help="port to serve on (default: 8080)")
+    view.add_argument("--host", default="127.0.0.1",
+                      help="address to serve on (default: 127.0.0.1, this machine only)")
+    view.add_argument("--trajectory", type=Path, metavar="TRAJ.csv",
+                      help="replay a 'plan --out' or 'simulate --out' CSV instead of running live")
+    view.add_argument("--fps", type=float, default=30.0,
+                      help="rows per second of a plan CSV, and screen updates (default: 30)")
+    view.add_argument("--screenshot", type=Path, metavar="OUT.png",
+                      help="render the page in headless chromium, write a PNG and exit")
+
     rep = sub.add_parser(
         "reproduce", help="rerun the paper's tests",
         description="Rerun the paper's tests and write tables and figures.",
@@ -417,6 +433,17 @@ def cmd_reproduce(args: argparse.Namespace, signals: _Signals) -> int:
     return out if isinstance(out, int) and not isinstance(out, bool) else 0
 
 
+def cmd_view(args: argparse.Namespace, signals: _Signals) -> int:
+    """Hand over to :func:`newtonapf.viewer.app.run_view` (imported here: viser is optional).
+
+    Returns:
+        0 after ``--screenshot``; a served scene runs until interrupted (130/143).
+    """
+    run_view = _optional("newtonapf.viewer.app", "run_view", "view")
+    return run_view(args.scene, host=args.host, port=args.port, trajectory=args.trajectory,
+                    fps=args.fps, screenshot=args.screenshot)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code.
 
@@ -431,6 +458,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                     return cmd_plan(args, signals)
                 if args.command == "simulate":
                     return cmd_simulate(args, signals)
+                if args.command == "view":
+                    return cmd_view(args, signals)
                 return cmd_reproduce(args, signals)
         except KeyboardInterrupt:
             print(f"{PROG}: interrupted ({signals.name})", file=sys.stderr)

@@ -43,6 +43,7 @@ from newtonapf.errors import InputError
 from newtonapf.geometry.contacts import Contacts
 from newtonapf.geometry.obstacles import ObstacleSet
 from newtonapf.geometry.segments import closest_between_segments
+from newtonapf.geometry.shapes import Box, Capsule, HalfSpace, Mesh, Shape
 from newtonapf.validation import array, real
 
 try:
@@ -298,6 +299,13 @@ class Boxes(_CoalConvexSet):
             [(np.concatenate((eye, -eye)), np.concatenate((h, h))) for h in self.half_extents]
         )
 
+    def shapes(self) -> list[Shape]:
+        """See :meth:`ObstacleSet.shapes`: one :class:`Box` each."""
+        return [
+            Box(c, h, r)
+            for c, h, r in zip(self.centers, self.half_extents, self.rotations, strict=True)
+        ]
+
 
 class Meshes(_CoalConvexSet):
     """Mesh obstacles (STL, OBJ, ... through coal's loader), measured by their convex hulls.
@@ -379,6 +387,13 @@ class Meshes(_CoalConvexSet):
         self._bs_radius = np.array(radii)
         self._pad_planes(planes)
 
+    def shapes(self) -> list[Shape]:
+        """See :meth:`ObstacleSet.shapes`: one :class:`Mesh` each (the file, not its hull)."""
+        return [
+            Mesh(f, p, r, self.scale)
+            for f, p, r in zip(self.files, self.positions, self.rotations, strict=True)
+        ]
+
 
 class Capsules(ObstacleSet):
     """Capsule obstacles (segments with a radius), exact in closed form.
@@ -427,6 +442,12 @@ class Capsules(ObstacleSet):
         delta = np.asarray(positions, dtype=float) - 0.5 * (self.starts + self.ends)
         self.starts += delta
         self.ends += delta
+
+    def shapes(self) -> list[Shape]:
+        """See :meth:`ObstacleSet.shapes`: one :class:`Capsule` each."""
+        return [
+            Capsule(a, b, r) for a, b, r in zip(self.starts, self.ends, self.radii, strict=True)
+        ]
 
     def distances(self, seg_a, seg_b, radii):
         """See :meth:`ObstacleSet.distances` (exact)."""
@@ -528,3 +549,7 @@ class HalfSpaces(ObstacleSet):
             other_link=np.full(li.size, -1),
             obstacle=oi + offset,
         )
+
+    def shapes(self) -> list[Shape]:
+        """See :meth:`ObstacleSet.shapes`: one :class:`HalfSpace` each."""
+        return [HalfSpace(n, d) for n, d in zip(self.normals, self.offsets, strict=True)]

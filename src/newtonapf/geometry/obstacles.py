@@ -9,6 +9,7 @@ import numpy as np
 from newtonapf.errors import InputError
 from newtonapf.geometry.contacts import Contacts
 from newtonapf.geometry.segments import project_points_on_segments
+from newtonapf.geometry.shapes import Shape, Sphere
 from newtonapf.validation import array
 
 
@@ -76,6 +77,13 @@ class ObstacleSet(ABC):
             positions: (M, d) new reference points [m], in the order of the group.
         """
         raise NotImplementedError(f"{type(self).__name__} cannot move")
+
+    def shapes(self) -> list[Shape]:
+        """The group's M obstacles as drawable shapes, in the group's order, as they stand now.
+
+        See :mod:`newtonapf.geometry.shapes`.
+        """
+        raise NotImplementedError(f"{type(self).__name__} cannot describe its shapes")
 
 
 class Spheres(ObstacleSet):
@@ -158,3 +166,7 @@ class Spheres(ObstacleSet):
     def set_positions(self, positions: np.ndarray) -> None:
         """See :meth:`ObstacleSet.set_positions`."""
         self.centers[...] = positions
+
+    def shapes(self) -> list[Shape]:
+        """See :meth:`ObstacleSet.shapes`: one :class:`Sphere` each (a disc in 2-D)."""
+        return [Sphere(c, r) for c, r in zip(self.centers, self.radii, strict=True)]

@@ -12,6 +12,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from newtonapf.errors import InputError
+from newtonapf.geometry.shapes import Capsule
 
 MAX_LINKS = 100_000
 """Most links a generated chain may have: a bound against typos such as ``1e9``, far
@@ -140,6 +141,18 @@ class Robot(ABC):
     @abstractmethod
     def state(self, q: np.ndarray) -> RobotState:
         """Forward kinematics at ``q`` (nq,) [rad]."""
+
+    def link_shapes(self, state: RobotState) -> list[Capsule]:
+        """The L link capsules at ``state``, in link order, for drawing.
+
+        Planar robots give 2-D capsules in their plane (z = 0 when lifted to 3-D).
+
+        Args:
+            state: The robot at some configuration (from :meth:`state`).
+        """
+        return [
+            Capsule(a, b, r) for a, b, r in zip(state.seg_a, state.seg_b, self.radii, strict=True)
+        ]
 
     def reach_bound(self) -> tuple[np.ndarray, float] | None:
         """A ball that holds the goal frame's origin at every configuration.

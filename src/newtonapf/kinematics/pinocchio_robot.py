@@ -346,6 +346,13 @@ class PinocchioRobot(Robot):
 
     dim = 3
 
+    urdf_path: str | None = None
+    """The URDF file the robot was read from (for its visual meshes); None when built
+    in code."""
+
+    package_dirs: tuple[str, ...] = ()
+    """Folders of the URDF's ``package://`` paths, as given to :meth:`from_urdf`."""
+
     def __init__(
         self,
         model,
@@ -503,7 +510,10 @@ class PinocchioRobot(Robot):
         if isinstance(package_dirs, str):
             package_dirs = [package_dirs]
         model, gmodel = _parse_urdf(path, package_dirs)
-        return cls(model, gmodel, ee_frame, allowed_pairs, name=model.name or path)
+        robot = cls(model, gmodel, ee_frame, allowed_pairs, name=model.name or path)
+        robot.urdf_path = os.path.abspath(path)
+        robot.package_dirs = tuple(package_dirs)
+        return robot
 
     def state(self, q: np.ndarray) -> PinocchioState:
         """See :meth:`Robot.state`."""
