@@ -103,7 +103,9 @@ def twins(problem, monkeypatch):
 def compare(fast, ref, q):
     ef, er = fast.evaluate(q), ref.evaluate(q)
     assert ef.clearance.safe == er.clearance.safe
-    assert ef.value == pytest.approx(er.value, rel=1e-12)
+    # The issue's bar is 1e-9 relative: a barrier near its pole amplifies the distances'
+    # last-bit differences (1e-13 m) into the value.
+    assert ef.value == pytest.approx(er.value, rel=1e-9)
     for a, b in ((ef.clearance.pairs, er.clearance.pairs),
                  (ef.clearance.self_pairs, er.clearance.self_pairs),
                  (ef.clearance.joints, er.clearance.joints),
