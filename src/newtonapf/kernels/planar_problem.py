@@ -55,6 +55,33 @@ def _checked(dq: np.ndarray, nq: int) -> np.ndarray:
     return dq
 
 
+def pack_fields(problem: Any, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The problem's repulsion fields as the kernels read them.
+
+    Returns:
+        kinds: (F,) ``OBSTACLE``, ``SELF`` or ``LIMITS`` of :mod:`newtonapf.kernels.planar`.
+        params: (F, 4) each barrier packed by :func:`newtonapf.kernels.barrier.pack`.
+        limits: (F, 2, n) lower and upper joint limits of a joint-limit field, else 0.
+    """
+    kinds, pars, lims = [], [], []
+    for f in problem.fields[len(problem.goal_fields):]:
+        lim = np.zeros((2, n))
+        if type(f) is ObstacleRepulsion:
+            kinds.append(kp.OBSTACLE)
+        elif type(f) is SelfCollisionRepulsion:
+            kinds.append(kp.SELF)
+        else:
+            kinds.append(kp.LIMITS)
+            lim = np.stack((f.lower, f.upper))
+        pars.append(kb.pack(f.barrier))
+        lims.append(lim)
+    return (
+        np.array(kinds, dtype=np.int64),
+        np.array(pars, dtype=float).reshape(-1, 4),
+        np.array(lims, dtype=float).reshape(-1, 2, n),
+    )
+
+
 class KernelPlanarState(PlanarState):
     """A :class:`PlanarState` whose joint positions the kernel computed.
 
@@ -103,21 +130,7 @@ class PlanarKernel:
         self._version = None
         self._pool = RowPool()
         self.pairs = np.ascontiguousarray(problem.world.pairs, dtype=np.int64).reshape(-1, 2)
-        kinds, pars, lims = [], [], []
-        for f in problem.fields[len(problem.goal_fields):]:
-            lim = np.zeros((2, n))
-            if type(f) is ObstacleRepulsion:
-                kinds.append(kp.OBSTACLE)
-            elif type(f) is SelfCollisionRepulsion:
-                kinds.append(kp.SELF)
-            else:
-                kinds.append(kp.LIMITS)
-                lim = np.stack((f.lower, f.upper))
-            pars.append(kb.pack(f.barrier))
-            lims.append(lim)
-        self.fkind = np.array(kinds, dtype=np.int64)
-        self.fpar = np.array(pars, dtype=float).reshape(-1, 4)
-        self.flim = np.array(lims, dtype=float).reshape(-1, 2, n)
+        self.fkind, self.fpar, self.flim = pack_fields(problem, n)
         goal = problem.attraction.goal
         self.sc = np.array([
             problem.attraction.k_att, goal[0], goal[1], problem.rho0, problem.self_rho0,

@@ -17,10 +17,8 @@ from newtonapf.assembly import Model
 from newtonapf.fields.joint_limits import JointLimitRepulsion
 from newtonapf.fields.repulsion import ObstacleRepulsion
 from newtonapf.fields.self_collision import SelfCollisionRepulsion
-from newtonapf.kernels import barrier as kb
-from newtonapf.kernels import planar as kp
 from newtonapf.kernels import spatial as ks
-from newtonapf.kernels.planar_problem import _checked, _configuration, _refuse
+from newtonapf.kernels.planar_problem import _checked, _configuration, _refuse, pack_fields
 from newtonapf.kernels.pool import RowPool
 from newtonapf.kernels.views import KernelProximity, make_clearance, make_evaluation
 
@@ -111,21 +109,7 @@ class SpatialKernel:
                                    [robot.ee_joint - 1])).astype(float)
         self.lim = np.ascontiguousarray(np.stack((robot.lower, robot.upper)), dtype=float)
         self.pairs = np.ascontiguousarray(problem.world.pairs, dtype=np.int64).reshape(-1, 2)
-        kinds, pars, lims = [], [], []
-        for f in problem.fields[len(problem.goal_fields):]:
-            lim = np.zeros((2, n))
-            if type(f) is ObstacleRepulsion:
-                kinds.append(kp.OBSTACLE)
-            elif type(f) is SelfCollisionRepulsion:
-                kinds.append(kp.SELF)
-            else:
-                kinds.append(kp.LIMITS)
-                lim = np.stack((f.lower, f.upper))
-            pars.append(kb.pack(f.barrier))
-            lims.append(lim)
-        self.fkind = np.array(kinds, dtype=np.int64)
-        self.fpar = np.array(pars, dtype=float).reshape(-1, 4)
-        self.flim = np.array(lims, dtype=float).reshape(-1, 2, n)
+        self.fkind, self.fpar, self.flim = pack_fields(problem, n)
         goal = problem.attraction.goal
         jr0 = problem.joint_rho0
         self.sc = np.array([
