@@ -106,6 +106,26 @@ def array(
     return a
 
 
+def check_limit_order(lower: np.ndarray, upper: np.ndarray, key: str) -> None:
+    """Refuse joint limits where some lower limit is not below its upper limit.
+
+    Args:
+        lower: (nq,) lower limits [rad].
+        upper: (nq,) upper limits [rad].
+        key: The key the error names.
+
+    Raises:
+        InputError: Naming the first such joint (1-based) and both limits.
+    """
+    bad = np.nonzero(~(np.asarray(lower) < np.asarray(upper)))[0]
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(
+            key, f"joint {i + 1}: lower limit {lower[i]:g} must be below upper "
+            f"limit {upper[i]:g} [rad]",
+        )
+
+
 def check_configuration(problem: Any, q: Any, key: str = "q") -> np.ndarray:
     """``q`` as an (nq,) float array of finite angles [rad] for ``problem``.
 

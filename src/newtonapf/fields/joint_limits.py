@@ -9,7 +9,7 @@ from newtonapf.fields.barrier import Barrier
 from newtonapf.fields.field import Field, Terms
 from newtonapf.geometry.proximity import Proximity
 from newtonapf.kinematics.base import RobotState
-from newtonapf.validation import array
+from newtonapf.validation import array, check_limit_order
 
 
 class JointLimitRepulsion(Field):
@@ -29,13 +29,7 @@ class JointLimitRepulsion(Field):
             raise InputError("field.joint_limits", f"needs a Barrier, got {type(barrier).__name__}")
         lo = array(lower, "robot.lower", "rad", shape=(None,), finite=False)
         hi = array(upper, "robot.upper", "rad", shape=(lo.size,), finite=False)
-        bad = np.nonzero(~(lo < hi))[0]
-        if bad.size:
-            i = int(bad[0])
-            raise InputError(
-                "robot.lower", f"joint {i + 1}: lower limit {lo[i]:g} must be below upper "
-                f"limit {hi[i]:g} [rad]",
-            )
+        check_limit_order(lo, hi, "robot.lower")
         self.barrier = barrier
         self.lower = lo
         self.upper = hi

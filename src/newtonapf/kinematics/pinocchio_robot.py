@@ -27,6 +27,7 @@ import numpy as np
 
 from newtonapf.errors import InputError, UnknownNameError
 from newtonapf.kinematics.base import Robot, RobotState
+from newtonapf.validation import check_limit_order
 
 try:  # pinocchio is the optional ``spatial`` extra.
     import coal
@@ -381,13 +382,7 @@ class PinocchioRobot(Robot):
         self.lower = _unlimited(model.lowerPositionLimit, -1.0)
         self.upper = _unlimited(model.upperPositionLimit, 1.0)
         self.velocity_limit = _unlimited(model.velocityLimit, 1.0)
-        bad = np.nonzero(~(self.lower < self.upper))[0]
-        if bad.size:
-            i = int(bad[0])
-            raise InputError(
-                "robot.limits", f"joint {i + 1}: lower limit {self.lower[i]:g} must be below "
-                f"upper limit {self.upper[i]:g} [rad]",
-            )
+        check_limit_order(self.lower, self.upper, "robot.limits")
 
         # Joint id of each velocity index, and which joints support which joint.
         v_joint = np.zeros(self.nq, dtype=int)

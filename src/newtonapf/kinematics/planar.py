@@ -6,7 +6,7 @@ import numpy as np
 
 from newtonapf.errors import InputError
 from newtonapf.kinematics.base import Robot, RobotState, check_link_count
-from newtonapf.validation import array
+from newtonapf.validation import array, check_limit_order
 
 
 def _perp(v: np.ndarray) -> np.ndarray:
@@ -136,13 +136,7 @@ class PlanarChain(Robot):
         for name, arr in (("robot.lower", lo), ("robot.upper", hi)):
             if arr.shape != (nq,):
                 raise InputError(name, f"must be {nq} numbers [rad]")
-        bad = np.nonzero(~(lo < hi))[0]
-        if bad.size:
-            i = int(bad[0])
-            raise InputError(
-                "robot.lower", f"joint {i + 1}: lower limit {lo[i]:g} must be below upper "
-                f"limit {hi[i]:g} [rad]",
-            )
+        check_limit_order(lo, hi, "robot.lower")
         self.link_lengths = lengths
         self.nq = nq
         self.base = base_arr
