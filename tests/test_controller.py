@@ -218,3 +218,24 @@ def test_set_goal_retargets_the_controller(test2):
         problem.set_goal(np.array([0.1, np.nan]))
     with pytest.raises(InputError, match="goal.orientation"):
         problem.set_goal(orientation=np.array([1.0, 0, 0, 0]))
+
+
+def test_simulation_min_clearance_is_exact_at_the_ticks():
+    # The recorded per-tick minimum bounds far self pairs from below (bounding spheres);
+    # the summary's minimum is the exact one, with the obstacles where they were.
+    from newtonapf.summary import exact_clearances
+
+    scene = load_scene("scenes/panda_crossing.toml")
+    problem = scene.problem
+    c = Controller(problem, rate=200.0)
+    res = simulate(problem, scene.q0, c, motion=scene.motion, duration=0.4, tolerance=1e-9)
+    exact, own = np.inf, np.inf
+    for t, q in zip(res.t, res.q, strict=True):
+        scene.motion.apply(t)
+        o, s = exact_clearances(problem, q)
+        exact = min(exact, float(o.min()), float(s.min()))
+        own = min(own, float(s.min()))
+    s = simulation_summary(res)
+    assert s["min_clearance"] == pytest.approx(exact, abs=1e-12)
+    assert s["min_self_clearance"] == pytest.approx(own, abs=1e-12)
+    assert res.self_clearance.min() <= own + 1e-12

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from newtonapf.geometry.segments import closest_between_segments
 from newtonapf.scene import load_scene, scene_from_dict
 from newtonapf.solver import solve
-from newtonapf.summary import _exact_run_minimum, summarize
+from newtonapf.summary import exact_run_minimum, summarize
 from test_scene import ROOT, TEST2
 
 if sys.version_info >= (3, 11):
@@ -71,7 +71,7 @@ def test_exact_minimum_from_lower_bounds(points: list[tuple[float, float]]) -> N
         queried.append(t)
         return float(exact[t]), f"pair at {t}"
 
-    best = _exact_run_minimum(lower, query)
+    best = exact_run_minimum(lower, query)
     assert best.clearance == exact.min()
     assert exact[best.iteration] == exact.min() and best.pair == f"pair at {best.iteration}"
     # Only iterates whose bound is below the true minimum, plus at most the one that
@@ -80,7 +80,7 @@ def test_exact_minimum_from_lower_bounds(points: list[tuple[float, float]]) -> N
 
 
 def test_exact_minimum_of_a_run_without_pairs() -> None:
-    best = _exact_run_minimum(np.full(4, np.inf), lambda t: pytest.fail("queried"))
+    best = exact_run_minimum(np.full(4, np.inf), lambda t: pytest.fail("queried"))
     assert (best.clearance, best.iteration, best.pair) == (math.inf, -1, None)
 
 

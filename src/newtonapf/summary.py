@@ -31,7 +31,7 @@ SINGULAR_PULL = 1e-6
 """Attraction pull ratio below which the pull is lost in a singular pose (a local minimum)."""
 
 
-def _finite(x: float) -> float | None:
+def finite_or_none(x: float) -> float | None:
     """A float, or None for inf/NaN (JSON has neither)."""
     x = float(x)
     return x if math.isfinite(x) else None
@@ -97,7 +97,7 @@ def exact_clearances(problem: Problem, q: np.ndarray) -> tuple[np.ndarray, np.nd
     return prox.obstacle_rho - problem.rho0, prox.self_rho - problem.self_rho0
 
 
-def _exact_run_minimum(
+def exact_run_minimum(
     lower: np.ndarray, exact: Callable[[int], tuple[float, str | None]]
 ) -> Closest:
     """The exact minimum over a run's iterates, from a lower bound at each.
@@ -165,7 +165,7 @@ def closest_approach(result: PlanResult, problem: Problem) -> tuple[Closest, Clo
     )
     last = result.clearance_last_link.reshape(n, -1)
     lower_last = last.min(axis=1) if last.shape[1] else np.full(n, np.inf)
-    return _exact_run_minimum(lower, every_pair), _exact_run_minimum(lower_last, last_link)
+    return exact_run_minimum(lower, every_pair), exact_run_minimum(lower_last, last_link)
 
 
 def stall_cause(result: PlanResult, problem: Problem) -> tuple[str | None, int | None]:
@@ -327,7 +327,7 @@ def summarize(result: PlanResult, problem: Problem, settings: SolverSettings) ->
         (f for f in problem.goal_fields if isinstance(f, OrientationAttraction)), None
     )
     final_angle = (
-        _finite(result.orientation_error[-1])
+        finite_or_none(result.orientation_error[-1])
         if orientation is not None and result.orientation_error.size
         else None
     )
@@ -335,20 +335,20 @@ def summarize(result: PlanResult, problem: Problem, settings: SolverSettings) ->
         "converged": bool(result.converged),
         "reason": result.reason,
         "iterations": int(result.iterations),
-        "final_error": _finite(result.final_error),
+        "final_error": finite_or_none(result.final_error),
         "final_orientation_error": final_angle,
-        "min_clearance": _finite(closest.clearance),
+        "min_clearance": finite_or_none(closest.clearance),
         "min_clearance_pair": closest.pair,
         "min_clearance_iteration": closest.iteration if closest.pair is not None else None,
-        "min_clearance_last_link": _finite(closest_last.clearance),
-        "joint_limit_margin": _finite(_min(result.joint_margin)),
+        "min_clearance_last_link": finite_or_none(closest_last.clearance),
+        "joint_limit_margin": finite_or_none(_min(result.joint_margin)),
         "stall_cause": cause,
         "stall_obstacle": None if blocking is None else f"obstacles[{blocking}]",
         "safety_cuts": int(result.safety_cuts),
         "goal_iteration": int(result.goal_iteration),
         "settle_iterations": None if settle < 0 else int(settle),
         "joint1_sign_flips": sign_flips(result.q[:, 0]),
-        "seconds_per_iteration": _finite(result.seconds_per_iteration),
+        "seconds_per_iteration": finite_or_none(result.seconds_per_iteration),
         "parameters": {
             "method": settings.method,
             "step": settings.step,

@@ -16,6 +16,7 @@ from newtonapf.control.controller import Controller
 from newtonapf.control.motion import WorldMotion
 from newtonapf.problem import Problem
 from newtonapf.solver.run import PROGRESS_PERIOD, ProgressReport
+from newtonapf.summary import exact_clearances, exact_run_minimum, finite_or_none
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,10 @@ class SimulationResult:
         time_to_goal: First time within the tolerances [s], or None.
         rate: Control rate [Hz].
         has_orientation: Whether the goal has an orientation.
+        min_clearance: The run's exact minimum clearance over obstacle and self pairs,
+            each minus its own rho0 [m] (``clearance`` holds lower bounds for pairs the
+            broad phase found far apart).
+        min_self_clearance: Likewise over self pairs only [m].
     """
 
     reason: str
@@ -53,6 +58,8 @@ class SimulationResult:
     time_to_goal: float | None
     rate: float
     has_orientation: bool
+    min_clearance: float = math.inf
+    min_self_clearance: float = math.inf
 
     @property
     def ticks(self) -> int:
@@ -179,6 +186,9 @@ def simulate(
         with np.errstate(all="ignore"):
             record(rows * dt, problem.evaluate(q))
         rows += 1
+    minimum, self_minimum = _exact_minima(
+        problem, motion, ts[:rows], qs[:rows], np.array(cl[:rows]), np.array(scl[:rows])
+    )
     nq = problem.nq
     return SimulationResult(
         reason=reason,
@@ -195,12 +205,44 @@ def simulate(
         time_to_goal=time_to_goal,
         rate=controller.rate,
         has_orientation=has_orientation,
+        min_clearance=minimum,
+        min_self_clearance=self_minimum,
     )
 
 
-def _finite(x: float) -> float | None:
-    x = float(x)
-    return x if math.isfinite(x) else None
+def _exact_minima(
+    problem: Problem,
+    motion: WorldMotion | None,
+    t: list[float],
+    q: list[np.ndarray],
+    lower: np.ndarray,
+    self_lower: np.ndarray,
+) -> tuple[float, float]:
+    """The run's exact minimum clearance (all pairs, and self pairs), from its lower bounds.
+
+    Ticks are re-measured with every pair's closest points, the obstacles put back where
+    they were at that tick, in order of increasing bound until no tick left can hold a
+    smaller value (:func:`newtonapf.summary.exact_run_minimum`); usually one query.
+    """
+    cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    def at(k: int) -> tuple[np.ndarray, np.ndarray]:
+        if k not in cache:
+            if motion is not None:
+                motion.apply(t[k])
+            cache[k] = exact_clearances(problem, q[k])
+        return cache[k]
+
+    def smallest(a: np.ndarray) -> float:
+        return float(a.min()) if a.size else math.inf
+
+    every = exact_run_minimum(
+        lower, lambda k: (min(smallest(at(k)[0]), smallest(at(k)[1])), None)
+    )
+    own = exact_run_minimum(self_lower, lambda k: (smallest(at(k)[1]), None))
+    if motion is not None and cache and t:
+        motion.apply(t[-1])  # the world as the run left it
+    return every.clearance, own.clearance
 
 
 def simulation_summary(result: SimulationResult) -> dict[str, Any]:
@@ -218,12 +260,12 @@ def simulation_summary(result: SimulationResult) -> dict[str, Any]:
     return {
         "converged": bool(result.converged),
         "reason": result.reason,
-        "final_error": _finite(result.error[-1]),
+        "final_error": finite_or_none(result.error[-1]),
         "final_orientation_error": (
-            _finite(result.orientation_error[-1]) if result.has_orientation else None
+            finite_or_none(result.orientation_error[-1]) if result.has_orientation else None
         ),
-        "min_clearance": _finite(result.clearance.min()),
-        "min_self_clearance": _finite(result.self_clearance.min()),
+        "min_clearance": finite_or_none(result.min_clearance),
+        "min_self_clearance": finite_or_none(result.min_self_clearance),
         "time_to_goal": result.time_to_goal,
         "violations": result.violations,
         "recoveries": result.recoveries,
