@@ -11,8 +11,11 @@ depth plus a small floor, so the deepest violation dominates and none is ignored
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
+from newtonapf.geometry.contacts import Contacts
 from newtonapf.problem import Evaluation, Problem
 
 _FLOOR = 1e-3
@@ -33,24 +36,8 @@ def recovery_direction(problem: Problem, ev: Evaluation, margin: float = 0.0) ->
         nothing is violated (or no gradient exists, e.g. a point exactly on a centre).
     """
     state = ev.state
-    d = np.zeros(problem.nq)
-    c = ev.prox.obstacle
-    if len(c):
-        depth = problem.rho0 + margin - c.rho
-        bad = np.nonzero(depth >= 0.0)[0]
-        if bad.size:
-            jac = state.point_jacobians(c.link[bad], c.point[bad])
-            w = (depth[bad] + _FLOOR)[:, None] * c.normal[bad]
-            d += np.einsum("mkn,mk->n", jac, w)
-    s = ev.prox.self_contacts
-    if len(s):
-        depth = problem.self_rho0 + margin - s.rho
-        bad = np.nonzero(depth >= 0.0)[0]
-        if bad.size:
-            jac = state.point_jacobians(s.link[bad], s.point[bad])
-            jac -= state.point_jacobians(s.other_link[bad], s.other_point[bad])
-            w = (depth[bad] + _FLOOR)[:, None] * s.normal[bad]
-            d += np.einsum("mkn,mk->n", jac, w)
+    d = _pairs_gradient(state, ev.prox.obstacle, problem.rho0 + margin, problem.nq)
+    d += _pairs_gradient(state, ev.prox.self_contacts, problem.self_rho0 + margin, problem.nq)
     robot = problem.robot
     if robot.has_limits:
         pole = problem.joint_rho0 or 0.0
@@ -59,4 +46,25 @@ def recovery_direction(problem: Problem, ev: Evaluation, margin: float = 0.0) ->
         high = q - (robot.upper - pole - margin)
         d += np.where(low >= 0.0, low + _FLOOR, 0.0)
         d -= np.where(high >= 0.0, high + _FLOOR, 0.0)
+    return d
+
+
+def _pairs_gradient(state: Any, c: Contacts, threshold: float, nq: int) -> np.ndarray:
+    """(nq,) depth-weighted sum of ``J^T n`` over the pairs with ``rho <= threshold``.
+
+    For a self pair the task Jacobian is ``J_a - J_b`` (both links move).
+    """
+    d = np.zeros(nq)
+    if not len(c):
+        return d
+    depth = threshold - c.rho
+    bad = np.nonzero(depth >= 0.0)[0]
+    if bad.size:
+        jac = state.point_jacobians(c.link[bad], c.point[bad])
+        other = c.other_link[bad] >= 0
+        if other.any():
+            jac[other] -= state.point_jacobians(c.other_link[bad][other],
+                                                c.other_point[bad][other])
+        w = (depth[bad] + _FLOOR)[:, None] * c.normal[bad]
+        d += np.einsum("mkn,mk->n", jac, w)
     return d
