@@ -1,4 +1,4 @@
-"""The ``newtonapf`` command: plan a scene, simulate its controller, or reproduce the paper.
+"""The ``newtonapf`` command: plan, simulate, view, reproduce the paper, or run a benchmark suite.
 
 Exit codes: 0 success (``plan``: the goal was reached; ``simulate``: reached with no
 violation), 1 not (including a run that ended in a numerical failure), 2 bad input (one
@@ -134,6 +134,25 @@ def build_parser() -> argparse.ArgumentParser:
                      help="output folder (default: reproduction)")
     rep.add_argument("--quick", action="store_true", help="a short run, for a smoke test")
     _add_progress_flags(rep)
+
+    bench = sub.add_parser(
+        "bench", help="run a benchmark suite, serially or on a Dask cluster",
+        description="Draw a suite's seeded scenes, run every variant on each (on a loopback "
+                    "Dask LocalCluster, an existing scheduler, or serially), and write "
+                    "runs.parquet, summary.md and plots. Rerunning with the same --out resumes.",
+    )
+    bench.add_argument("suite", type=Path,
+                       help="suite file (.toml), e.g. suites/planar_random.toml")
+    bench.add_argument("--scheduler", metavar="ADDRESS",
+                       help="use a running Dask scheduler, e.g. tcp://host:8786")
+    bench.add_argument("--workers", type=int, metavar="N",
+                       help="worker processes of the local cluster (default: the core count); "
+                            "1 runs serially in this process, without Dask")
+    bench.add_argument("--out", type=Path, metavar="DIR",
+                       help="output folder (default: bench-out/<suite name>)")
+    bench.add_argument("--limit", type=int, metavar="K",
+                       help="keep the first K scenes, with all their variants")
+    _add_progress_flags(bench)
     return parser
 
 
@@ -433,6 +452,55 @@ def cmd_reproduce(args: argparse.Namespace, signals: _Signals) -> int:
     return out if isinstance(out, int) and not isinstance(out, bool) else 0
 
 
+def _needs(module: str, what: str) -> None:
+    """A CommandError naming the extra to install when ``module`` is missing."""
+    try:
+        importlib.import_module(module)
+    except ImportError:
+        raise CommandError(f"{what} needs {module}: pip install 'newtonapf[bench]'") from None
+
+
+def cmd_bench(args: argparse.Namespace, signals: _Signals) -> int:
+    """Run a suite with :func:`newtonapf.bench.sweep.run_suite`, showing its progress.
+
+    Returns:
+        0 when every run has a row (whatever the runs' outcomes), 130/143 when
+        interrupted (the rows so far are kept: rerun to resume).
+    """
+    from newtonapf.bench.display import SweepProgress
+    from newtonapf.bench.suite import load_suite
+    from newtonapf.bench.sweep import run_suite
+
+    for flag, v in (("--workers", args.workers), ("--limit", args.limit)):
+        if v is not None and v < 1:
+            raise CommandError(f"{flag}: must be an integer >= 1, got {v}")
+    if args.scheduler is not None and args.workers is not None:
+        raise CommandError("--workers: not with --scheduler (the cluster has its own workers)")
+    _needs("pyarrow", "bench")
+    if args.scheduler is not None or args.workers != 1:
+        _needs("distributed", "bench on a cluster")
+    suite = load_suite(args.suite)
+    out = args.out if args.out is not None else Path("bench-out") / suite.name
+    shown = wants_progress(args.progress, args.quiet)
+    with SweepProgress(shown, suite.name) as progress:
+
+        def start(todo: int, done: int, cluster: Any) -> None:
+            if done:
+                _note(args, f"resuming in {out}: {done} runs done, {todo} to run")
+            if cluster is not None:
+                where = args.scheduler or f"a local cluster of {cluster.n_workers} workers"
+                _note(args, f"running on {where}; dashboard: {cluster.dashboard or 'none'}")
+            progress.start(todo)
+
+        result = run_suite(suite, out, workers=args.workers, scheduler=args.scheduler,
+                           limit=args.limit, on_start=start, on_rows=progress.rows)
+    failed = sum(1 for r in result.rows if r.get("status") != "ok")
+    ok = sum(1 for r in result.rows if r.get("success"))
+    print(f"{suite.name}: {len(result.rows)} runs ({result.ran} run now), {ok} reached the goal, "
+          f"{failed} failed; wrote {out / 'runs.parquet'} and {out / 'summary.md'}")
+    return 0
+
+
 def cmd_view(args: argparse.Namespace, signals: _Signals) -> int:
     """Hand over to :func:`newtonapf.viewer.app.run_view` (imported here: viser is optional).
 
@@ -460,6 +528,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                     return cmd_simulate(args, signals)
                 if args.command == "view":
                     return cmd_view(args, signals)
+                if args.command == "bench":
+                    return cmd_bench(args, signals)
                 return cmd_reproduce(args, signals)
         except KeyboardInterrupt:
             print(f"{PROG}: interrupted ({signals.name})", file=sys.stderr)

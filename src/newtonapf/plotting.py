@@ -37,13 +37,13 @@ from scipy.spatial import ConvexHull, QhullError
 from newtonapf.errors import InputError
 from newtonapf.fields.joint_limits import JointLimitRepulsion
 from newtonapf.fields.repulsion import ObstacleRepulsion
+
+# The house style (fonts, grid) of the paper's figures, kept in one place.
+from newtonapf.figstyle import HOUSE_STYLE
 from newtonapf.geometry.obstacles import ObstacleSet, Spheres
 from newtonapf.kinematics.base import Robot, RobotState
 from newtonapf.kinematics.planar import PlanarChain
 from newtonapf.problem import Problem
-
-# The house style (fonts, grid) of the paper's figures, kept in one place.
-from newtonapf.reproduce.figures import _RC as HOUSE_STYLE
 from newtonapf.reproduce.figures import SceneGeometry, draw_scene, scene_legend, scene_limits
 from newtonapf.solver.run import PlanResult, SolverSettings
 

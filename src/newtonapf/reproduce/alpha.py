@@ -1,8 +1,11 @@
 """The paper's step-length rule: for each method, the largest alpha that never crosses.
 
-``python -m newtonapf.reproduce.alpha [--out FILE]`` runs every method of both tests at
-every alpha of :data:`~newtonapf.reproduce.config.ALPHA_GRID`, prints one row per run,
-and the alpha the rule picks. Every other setting is the row's scene file's
+``python -m newtonapf.reproduce.alpha [--out FILE] [--workers N] [--scheduler ADDRESS]``
+runs every method of both tests at every alpha of
+:data:`~newtonapf.reproduce.config.ALPHA_GRID`, prints one row per run, and the alpha the
+rule picks. The runs go through :func:`newtonapf.bench.executor.execute`, the machinery of
+``newtonapf bench``: serially with ``--workers 1``, else on a loopback Dask cluster (or
+the scheduler named). Every other setting is the row's scene file's
 (``scenes/paper/``); the chosen alphas are written there by hand. A run "crosses" when
 the continuous collision check had to shorten any of its steps: without that check the
 step would have entered rho0.
@@ -12,8 +15,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-from concurrent.futures import ProcessPoolExecutor
 
+from newtonapf.bench.executor import Cluster, Job, execute
 from newtonapf.reproduce import config
 from newtonapf.reproduce.runs import run_paper
 
@@ -22,6 +25,7 @@ def _row(job: tuple[str, str, float]) -> dict:
     test, method, alpha = job
     r = run_paper(test, method, alpha).result
     return {
+        "id": f"{test}/{method}/{alpha:g}",
         "test": test,
         "method": method,
         "alpha": alpha,
@@ -32,13 +36,35 @@ def _row(job: tuple[str, str, float]) -> dict:
     }
 
 
-def search(workers: int = 2) -> list[dict]:
-    """Run the whole grid; rows in grid order."""
+def search(
+    workers: int | None = 1,
+    scheduler: str | None = None,
+    alphas: tuple[float, ...] = config.ALPHA_GRID,
+) -> list[dict]:
+    """Run the whole grid; rows in grid order.
+
+    Args:
+        workers: 1 for serially in this process; N > 1 (None: the core count) for a
+            loopback Dask cluster of N workers.
+        scheduler: A running Dask scheduler's address, instead.
+        alphas: The step lengths to try [rad]; the paper's grid by default.
+
+    Raises:
+        RuntimeError: When a run raised (its message); the search needs every row.
+    """
     jobs = [
-        (t, m, a) for t in config.TESTS for m in config.METHODS[t] for a in config.ALPHA_GRID
+        Job(f"{t}/{m}/{a:g}", (t, m, a))
+        for t in config.TESTS for m in config.METHODS[t] for a in alphas
     ]
-    with ProcessPoolExecutor(workers) as pool:
-        return list(pool.map(_row, jobs))
+    if scheduler is None and workers == 1:
+        rows = execute(jobs, _row)
+    else:
+        with Cluster(workers, scheduler) as cluster:
+            rows = execute(jobs, _row, cluster=cluster)
+    failed = [r for r in rows if r.get("status") == "error"]
+    if failed:
+        raise RuntimeError(f"{failed[0]['id']}: {failed[0]['error']}")
+    return rows
 
 
 def _ok(row: dict, need_goal: bool) -> bool:
@@ -93,9 +119,11 @@ def main(argv: list[str] | None = None) -> int:
     """Run the search and print (or write) the table."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", help="write the markdown table here too")
-    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--workers", type=int, default=None,
+                   help="1: serially; N: a loopback Dask cluster of N (default: the core count)")
+    p.add_argument("--scheduler", help="a running Dask scheduler, e.g. tcp://host:8786")
     args = p.parse_args(argv)
-    rows = search(args.workers)
+    rows = search(args.workers, args.scheduler)
     text = markdown(rows, choose(rows))
     sys.stdout.write(text)
     if args.out:

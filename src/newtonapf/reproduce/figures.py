@@ -16,11 +16,10 @@ the minimum would hide what the approach shows.
 
 from __future__ import annotations
 
-import functools
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 import matplotlib as mpl
 import numpy as np
@@ -35,32 +34,13 @@ from PIL import Image
 
 from newtonapf.errors import InputError
 from newtonapf.fields.repulsion import ObstacleRepulsion
+from newtonapf.figstyle import DPI, figure, styled
 from newtonapf.geometry.obstacles import Spheres
 from newtonapf.kinematics.planar import PlanarChain
 from newtonapf.problem import Problem
 from newtonapf.reproduce.phases import Phases, caption, phases
 from newtonapf.solver.run import PlanResult
 from newtonapf.summary import sign_flips
-
-DPI = 120
-"""Resolution of every PNG [dots per inch]."""
-
-_RC: dict[str, Any] = {
-    "font.size": 9,
-    "axes.titlesize": 9,
-    "axes.labelsize": 9,
-    "legend.fontsize": 8,
-    "xtick.labelsize": 8,
-    "ytick.labelsize": 8,
-    "axes.grid": True,
-    "grid.alpha": 0.3,
-    "grid.linewidth": 0.6,
-    "lines.linewidth": 1.2,
-    "savefig.dpi": DPI,
-    "figure.dpi": DPI,
-    "savefig.facecolor": "white",
-    "figure.facecolor": "white",
-}
 
 _METHOD_COLOR = {"newton": "tab:blue", "gd": "tab:red", "momentum": "tab:purple"}
 _METHOD_LABEL = {
@@ -74,18 +54,6 @@ _START_STYLE = {"color": "0.35", "linestyle": "--", "linewidth": 1.0}
 _ARM_DEFAULTS = {"color": "tab:blue", "marker": "o", "markersize": 2.0, "linewidth": 1.4,
                  "zorder": 3}
 
-_FigFunc = TypeVar("_FigFunc", bound=Callable[..., Path])
-
-
-def _styled(func: _FigFunc) -> _FigFunc:
-    """Run a figure function under the module's one rcParams set."""
-
-    @functools.wraps(func)
-    def wrapper(*args: Any, **kwargs: Any) -> Path:
-        with mpl.rc_context(_RC):
-            return func(*args, **kwargs)
-
-    return wrapper  # type: ignore[return-value]
 
 
 def _method_color(key: str) -> str:
@@ -94,11 +62,6 @@ def _method_color(key: str) -> str:
 
 def _method_label(key: str) -> str:
     return _METHOD_LABEL.get(key, key)
-
-
-def _figure(width: float, height: float) -> Figure:
-    """A white figure of ``width`` x ``height`` inches with constrained layout."""
-    return Figure(figsize=(width, height), dpi=DPI, layout="constrained")
 
 
 def _save(fig: Figure, path: Path) -> Path:
@@ -356,7 +319,7 @@ def _outcome(result: PlanResult) -> str:
 # ---------------------------------------------------------------- Fig. 1, Fig. 2
 
 
-@_styled
+@styled
 def fig1_sequence(
     path: Path, result: PlanResult, scene: SceneGeometry, n_configurations: int = 10
 ) -> Path:
@@ -379,7 +342,7 @@ def fig1_sequence(
     styles[-1] = {**styles[-1], "label": f"Iteration {end}, {_outcome(result)}", "lw": 1.6}
     styles[0] = {**styles[0], "label": "Iteration 0 (start)"}
     path_ee = result.p_ee[: end + 1]
-    fig = _figure(8.0, 5.6)
+    fig = figure(8.0, 5.6)
     ax = fig.add_subplot()
     lines = _draw(ax, scene, result.q[idx], styles=styles,
                   limits=scene_limits(scene, result.q[idx], points=path_ee))
@@ -389,7 +352,7 @@ def fig1_sequence(
     return _save(fig, path)
 
 
-@_styled
+@styled
 def fig2_final_configurations(
     path: Path, newton: PlanResult, gd: PlanResult, scene: SceneGeometry
 ) -> Path:
@@ -412,7 +375,7 @@ def fig2_final_configurations(
         {"color": _method_color("gd"),
          "label": f"Gradient descent, iteration {gd.iterations}, {_outcome(gd)}"},
     ]
-    fig = _figure(8.0, 5.6)
+    fig = figure(8.0, 5.6)
     ax = fig.add_subplot()
     _draw(ax, scene, q, styles=styles, legend=True)
     ax.set_title("Test 1: final configurations")
@@ -475,7 +438,7 @@ def _fig_joints(
     it = np.arange(len(result.q))
     stop = _close_up_end(windows, result.iterations)
     colors = mpl.colormaps["turbo"](np.linspace(0.05, 0.95, n))
-    fig = _figure(7.6, 6.2)
+    fig = figure(7.6, 6.2)
     whole, close = fig.subplots(2, 1, height_ratios=(1, 1))
     proxies = _mark_phases(whole, own)
     _mark_phases(close, own)
@@ -497,7 +460,7 @@ def _fig_joints(
     return _save(fig, path)
 
 
-@_styled
+@styled
 def fig3_joints_newton(
     path: Path, result: PlanResult, windows: Mapping[str, Phases] | None = None
 ) -> Path:
@@ -519,7 +482,7 @@ def fig3_joints_newton(
     return _fig_joints(path, result, "Test 1: joint angles, Newton", "newton", windows)
 
 
-@_styled
+@styled
 def fig4_joints_gd(
     path: Path, result: PlanResult, windows: Mapping[str, Phases] | None = None
 ) -> Path:
@@ -546,7 +509,7 @@ def _fig_joint1(
     it = np.arange(stop + 1)
     q1 = result.q[: stop + 1, 0]
     flips = sign_flips(q1)
-    fig = _figure(7.6, 5.2)
+    fig = figure(7.6, 5.2)
     top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=(3, 2))
     proxies = _mark_phases(top, own)
     _mark_phases(bottom, own)
@@ -569,7 +532,7 @@ def _fig_joint1(
     return _save(fig, path)
 
 
-@_styled
+@styled
 def fig5_joint1_newton(
     path: Path, result: PlanResult, window: int = 300,
     windows: Mapping[str, Phases] | None = None,
@@ -589,7 +552,7 @@ def fig5_joint1_newton(
     return _fig_joint1(path, result, "Test 1: joint 1, Newton", "newton", window, windows)
 
 
-@_styled
+@styled
 def fig6_joint1_gd(
     path: Path, result: PlanResult, window: int = 300,
     windows: Mapping[str, Phases] | None = None,
@@ -659,7 +622,7 @@ def _fig_last_link(
     start = own.approach_end if own.stalled else 0
     # About 100 blocks over the stall: each block's band is the range the chatter spans.
     block = max(1, (result.iterations - start) // 100)
-    fig = _figure(7.8, 6.6)
+    fig = figure(7.8, 6.6)
     axd = fig.subplot_mosaic([["whole", "whole"], ["approach", "stall"]])
     whole, approach, stall = axd["whole"], axd["approach"], axd["stall"]
     proxies = _mark_phases(whole, own)
@@ -712,7 +675,7 @@ def _fig_last_link(
     return _save(fig, path)
 
 
-@_styled
+@styled
 def fig7_last_link_newton(
     path: Path, result: PlanResult, influence: float | None = None,
     windows: Mapping[str, Phases] | None = None,
@@ -739,7 +702,7 @@ def fig7_last_link_newton(
     )
 
 
-@_styled
+@styled
 def fig8_last_link_gd(
     path: Path, result: PlanResult, influence: float | None = None,
     windows: Mapping[str, Phases] | None = None,
@@ -773,7 +736,7 @@ def _all_limits(
     return scene_limits(scene, np.concatenate(qs), margin=0.08)
 
 
-@_styled
+@styled
 def fig9_timeline(
     path: Path,
     results: Mapping[str, PlanResult],
@@ -802,7 +765,7 @@ def fig9_timeline(
     rows, cols = len(results), len(fr)
     w = 2.0 * cols
     h = w / cols * (limits[1][1] - limits[1][0]) / (limits[0][1] - limits[0][0]) * rows + 0.9
-    fig = _figure(w, min(h, 14.0))
+    fig = figure(w, min(h, 14.0))
     axes = np.atleast_2d(fig.subplots(rows, cols, sharex=True, sharey=True, squeeze=False))
     for r, (key, res) in enumerate(results.items()):
         end = end_iteration(res)
@@ -864,7 +827,7 @@ def _frame_indices(
     return frames
 
 
-@_styled
+@styled
 def fig_test2_side_by_side(
     path: Path,
     results: Mapping[str, PlanResult],
