@@ -286,3 +286,27 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes(tmp_path: Path) -> None
     assert 1 <= kept < 4
     res = run_suite(load_suite(path), out, workers=1, report=False)
     assert res.ran == 4 - kept and len(res.rows) == 4
+
+
+def test_without_the_bench_extra_the_command_says_what_to_install(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.setitem(sys.modules, "pyarrow", None)  # as if it were not installed
+    assert main(["bench", str(_write(tmp_path, TOML)), "--workers", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["newtonapf: error: bench needs pyarrow: pip install 'newtonapf[bench]'"]
+
+
+def test_an_unreachable_scheduler_is_one_line(tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    import socket
+
+    with socket.socket() as s:  # a loopback port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    args = ["bench", str(_write(tmp_path, TOML)), "--scheduler", f"tcp://127.0.0.1:{port}",
+            "--out", str(tmp_path / "out")]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(
+        f"newtonapf: error: --scheduler: cannot reach tcp://127.0.0.1:{port}"), err

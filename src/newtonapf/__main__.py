@@ -4,4 +4,5 @@ import sys
 
 from newtonapf.cli import main
 
-sys.exit(main())
+if __name__ == "__main__":  # not when a spawned Dask worker imports the main module
+    sys.exit(main())

@@ -32,6 +32,8 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from newtonapf.errors import InputError
+
 Row = dict[str, Any]
 JobFunction = Callable[[Any], Row]
 FailRow = Callable[["Job", str, str], Row]
@@ -119,6 +121,13 @@ def worker_pid() -> int:
     return os.getpid()
 
 
+def worker_version() -> str:
+    """On a worker: the newtonapf version it runs."""
+    from newtonapf import __version__
+
+    return __version__
+
+
 class Cluster:
     """A Dask client: on a new loopback ``LocalCluster``, or on a running scheduler.
 
@@ -146,7 +155,22 @@ class Cluster:
             )
             self.client = Client(self.cluster)
         else:
-            self.client = Client(scheduler, timeout=10)
+            try:
+                self.client = Client(scheduler, timeout=10)
+            except (OSError, TimeoutError) as e:
+                raise InputError("--scheduler", f"cannot reach {scheduler}: {e}") from None
+            self._check_versions()
+
+    def _check_versions(self) -> None:
+        """Refuse workers that run another newtonapf: their rows would not be this one's."""
+        mine = worker_version()
+        theirs = self.client.run(worker_version)
+        other = {a: v for a, v in theirs.items() if v != mine}
+        if other:
+            self.client.close()
+            address, version = next(iter(other.items()))
+            raise InputError("--scheduler", f"worker {address} runs newtonapf {version}, "
+                                            f"this is {mine}; install the same version there")
 
     @property
     def dashboard(self) -> str | None:
