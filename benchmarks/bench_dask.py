@@ -62,22 +62,29 @@ def overhead(n: int) -> list[tuple[str, int, float]]:
     return out
 
 
-def throughput(limit: int, out: Path | None) -> tuple[dict, dict, int, int]:
-    """Serial and 2-worker sweeps of planar_random: (wall [s] per mode, runs, mismatches).
+def throughput(limit: int, out: Path | None) -> tuple[dict, dict, int, int, dict, dict]:
+    """Serial and 2-worker sweeps of planar_random.
+
+    Returns:
+        Per mode: wall time [s], runs; the rows that differ, the rows compared; per
+        mode: this process's CPU time [s] (the client's, and the scheduler's for a local
+        cluster), and the sum of the runs' own wall times [s].
 
     With ``out``, the 2-worker sweep's folder is kept there, and its report (summary.md
     and plots) is written after the timing.
     """
     suite = load_suite(ROOT / "suites" / "planar_random.toml")
-    wall, rows = {}, {}
+    wall, rows, cpu, busy = {}, {}, {}, {}
     for mode, kw in (("serial (--workers 1)", {"workers": 1}), ("2 workers", {"workers": 2})):
         with tempfile.TemporaryDirectory() as tmp:
             d = out if out is not None and kw["workers"] == 2 else Path(tmp)
             if (d / "runs.jsonl").exists():
                 raise SystemExit(f"{d} holds an earlier sweep; give an empty --out")
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = run_suite(suite, d, limit=limit, report=False, **kw)
             wall[mode] = time.perf_counter() - t0
+            cpu[mode] = time.process_time() - c0
+            busy[mode] = sum(r["wall_seconds"] or 0.0 for r in res.rows)
             rows[mode] = res.rows
             if d == out:
                 write_outputs(suite, res.rows, d, report=True)
@@ -87,7 +94,7 @@ def throughput(limit: int, out: Path | None) -> tuple[dict, dict, int, int]:
         if {k: v for k, v in x.items() if k not in TIMING_KEYS}
         != {k: v for k, v in y.items() if k not in TIMING_KEYS}
     )
-    return wall, {m: len(r) for m, r in rows.items()}, mismatches, len(a)
+    return wall, {m: len(r) for m, r in rows.items()}, mismatches, len(a), cpu, busy
 
 
 def main() -> None:
@@ -106,13 +113,14 @@ def main() -> None:
         print(f"| {label} | {tasks} | {seconds * 1e3:.3f} |")
     if args.limit == 0:
         return
-    wall, runs, mismatches, n = throughput(args.limit, args.out)
+    wall, runs, mismatches, n, cpu, busy = throughput(args.limit, args.out)
     serial = wall["serial (--workers 1)"]
-    print(f"\n| planar_random --limit {args.limit} | runs | wall [s] | runs/s | vs serial |")
-    print("|---|---|---|---|---|")
+    print(f"\n| planar_random --limit {args.limit} | runs | wall [s] | runs/s | vs serial "
+          "| client CPU [s] | sum of run times [s] |")
+    print("|---|---|---|---|---|---|---|")
     for mode, seconds in wall.items():
         print(f"| {mode} | {runs[mode]} | {seconds:.1f} | {runs[mode] / seconds:.2f} | "
-              f"{serial / seconds:.2f}x |")
+              f"{serial / seconds:.2f}x | {cpu[mode]:.1f} | {busy[mode]:.1f} |")
     print(f"\nrows differing outside the timing columns: {mismatches} of {n}")
     print(f"# load average after: {os.getloadavg()[0]:.2f}")
 

@@ -351,7 +351,7 @@ def iterations_cdf(rows: Iterable[Row], out_dir: str | Path, *, title: str) -> P
     ax.set_ylabel("Runs at the goal within x iterations [%]")
     ax.set_ylim(-2, 102)
     ax.legend(loc="lower right")
-    ax.set_title(f"{title}: iterations of successful runs (curve ends at the success rate)")
+    ax.set_title(f"{title}\niterations of successful runs; each curve ends at its success rate")
     return _save(fig, path)
 
 
