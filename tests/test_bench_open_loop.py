@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from conftest import fk_joints
 
+from conftest import fk_joints
 from newtonapf.bench.open_loop import path_times, play
 from newtonapf.scene.build import scene_from_dict
 
