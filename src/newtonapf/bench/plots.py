@@ -283,7 +283,7 @@ def success_vs(rows: Iterable[Row], key: str, out_dir: str | Path, *, title: str
     ax.set_ylabel("Success rate [%] (95 % Wilson interval)")
     ax.set_ylim(-3, 103)
     ax.legend(loc="best")
-    ax.set_title(f"{title}: success rate vs {_short(key)}")
+    ax.set_title(f"{title}\nsuccess rate vs {_short(key)}")
     return _save(fig, path)
 
 
@@ -422,7 +422,7 @@ def clearance_histograms(
         ax.axvspan(left, 0.0, color=_VIOLATION_COLOR, alpha=0.08, lw=0)
         ax.set_xlim(left, float(edges[-1]))
     axes[-1].set_xlabel("Min clearance rho - rho0 [mm] (dashed: rho0)")
-    fig.suptitle(f"{title}: min clearance per run")
+    fig.suptitle(f"{title}\nmin clearance per run")
     return _save(fig, path)
 
 
@@ -542,7 +542,7 @@ def sensitivity_heatmap(
         ax.set_ylabel(grid.keys[0])
         ax.grid(False)
         fig.colorbar(image, ax=ax, label="Success rate [%]")
-        ax.set_title(f"{title}: {label}, success rate")
+        ax.set_title(f"{title}\n{label}: success rate")
         paths.append(_save(fig, _out(out_dir) / f"sensitivity_{variant}.png"))
     return paths
 

@@ -166,16 +166,21 @@ def write_outputs(suite: Suite, rows: list[dict[str, Any]], out: Path, report: b
     if not report:
         return files
     from newtonapf.bench.plots import write_plots
-    from newtonapf.bench.report import summary_markdown
 
     title = f"{suite.name} ({suite.family.name}, seed {suite.seed})"
     plots = write_plots(rows, suite.grid_keys, out, title=title)
+    (out / "summary.md").write_text(report_text(suite, rows, [p.name for p in plots]))
+    return [*files, out / "summary.md", *plots]
+
+
+def report_text(suite: Suite, rows: list[dict[str, Any]], plots: list[str]) -> str:
+    """The ``summary.md`` of a suite's rows, with links to the plot files named."""
+    from newtonapf.bench.report import summary_markdown
+
     by_scene = {r["scene"]: r.get("redraws") or 0 for r in rows}
-    text = summary_markdown(
+    return summary_markdown(
         rows, suite_name=suite.name, family=suite.family.name, seed=suite.seed,
         count=len(by_scene), timeout=suite.timeout, grid_keys=suite.grid_keys,
         redraws=sum(by_scene.values()), scenes_redrawn=sum(1 for v in by_scene.values() if v),
-        plots=[p.name for p in plots],
+        plots=plots,
     )
-    (out / "summary.md").write_text(text)
-    return [*files, out / "summary.md", *plots]

@@ -1,0 +1,40 @@
+"""The published benchmark tables (docs/bench/) are what `newtonapf bench` makes of their rows.
+
+Each folder holds a sweep's runs.parquet, summary.md and plots, copied from a
+`newtonapf bench` run. The report is made again from the parquet rows and must be the
+same text, so a table in the docs cannot drift from the rows beside it, and the rows
+must be the suite's: the ids of its first scenes, every variant, its family and seed.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from newtonapf.bench.suite import load_suite
+from newtonapf.bench.sweep import report_text
+from newtonapf.bench.table import read_parquet
+
+ROOT = Path(__file__).resolve().parents[1]
+PUBLISHED = sorted(p for p in (ROOT / "docs" / "bench").glob("*") if p.is_dir())
+
+
+def test_the_issue_tables_are_published() -> None:
+    assert {"planar_random", "spatial_random"} <= {p.name for p in PUBLISHED}
+
+
+@pytest.mark.parametrize("folder", PUBLISHED, ids=[p.name for p in PUBLISHED])
+def test_published_summary_is_the_report_of_its_rows(folder: Path) -> None:
+    suite = load_suite(ROOT / "suites" / f"{folder.name}.toml")
+    rows = read_parquet(folder / "runs.parquet")
+    scenes = sorted({r["scene"] for r in rows})
+    assert scenes == list(range(len(scenes)))
+    assert [r["id"] for r in rows] == [str(r) for r in suite.runs(limit=len(scenes))]
+    assert {r["family"] for r in rows} == {suite.family.name}
+    assert {r["seed"] for r in rows} == {suite.seed}
+    text = (folder / "summary.md").read_text()
+    plots = re.findall(r"\]\(([^)]+\.png)\)", text)
+    assert plots and all((folder / p).is_file() for p in plots)
+    assert report_text(suite, rows, plots) == text
