@@ -28,6 +28,7 @@ import numpy as np
 
 from newtonapf import __version__
 from newtonapf.errors import NewtonAPFError
+from newtonapf.interrupts import is_interrupt
 from newtonapf.problem import Problem
 from newtonapf.progress import TerminalProgress, wants_progress
 from newtonapf.scene import load_scene
@@ -532,6 +533,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                     return cmd_bench(args, signals)
                 return cmd_reproduce(args, signals)
         except KeyboardInterrupt:
+            print(f"{PROG}: interrupted ({signals.name})", file=sys.stderr)
+            return signals.exit_code
+        except SystemError as e:  # an interrupt inside numba's dispatcher comes wrapped
+            if not is_interrupt(e):
+                raise
             print(f"{PROG}: interrupted ({signals.name})", file=sys.stderr)
             return signals.exit_code
         except (NewtonAPFError, CommandError) as e:

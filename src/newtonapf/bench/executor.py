@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from newtonapf.errors import InputError
+from newtonapf.interrupts import is_interrupt
 
 Row = dict[str, Any]
 JobFunction = Callable[[Any], Row]
@@ -87,6 +88,8 @@ def guarded(fn: JobFunction, job: Job, fail_row: FailRow) -> Row:
     try:
         return fn(job.payload)
     except Exception as e:  # noqa: BLE001 - a job that raises is a row, not a crash
+        if is_interrupt(e):  # Ctrl-C inside C code: stop, as a plain Ctrl-C would
+            raise KeyboardInterrupt from e
         where = traceback.extract_tb(e.__traceback__)[-1]
         return fail_row(job, "error",
                         f"{type(e).__name__}: {e} ({where.filename}:{where.lineno})")

@@ -26,6 +26,7 @@ import numpy as np
 
 from newtonapf.bench.overrides import apply_overrides, split_run_keys
 from newtonapf.errors import InputError
+from newtonapf.interrupts import is_interrupt
 
 STATUSES = ("ok", "refused", "nan", "timeout", "error")
 """Every ``status`` a row can have."""
@@ -164,6 +165,8 @@ def run(spec: RunSpec) -> dict[str, Any]:
     except RunTimeoutError as e:
         row.update(status="timeout", reason="timeout", error=str(e))
     except Exception as e:  # noqa: BLE001 - a run that raises is a failed row, not a crash
+        if is_interrupt(e):  # Ctrl-C inside numba's dispatcher: stop the sweep
+            raise KeyboardInterrupt from e
         where = traceback.extract_tb(e.__traceback__)[-1]
         row.update(status="error", reason="error",
                    error=f"{type(e).__name__}: {e} ({where.filename}:{where.lineno})")

@@ -14,6 +14,7 @@ import numpy as np
 
 from newtonapf.control.controller import Controller
 from newtonapf.control.motion import WorldMotion
+from newtonapf.interrupts import is_interrupt
 from newtonapf.problem import Problem
 from newtonapf.solver.run import PROGRESS_PERIOD, ProgressReport
 from newtonapf.summary import exact_clearances, exact_run_minimum, finite_or_none
@@ -176,6 +177,10 @@ def simulate(
                             len(ev.prox.obstacle) + len(ev.prox.self_contacts), now - wall0,
                         ))
     except KeyboardInterrupt:
+        reason = "interrupted"
+    except SystemError as e:  # an interrupt inside numba's dispatcher comes wrapped
+        if not is_interrupt(e):
+            raise
         reason = "interrupted"
     # An interrupt can land anywhere in a tick: keep the rows every list has, and the
     # state reached by the last command applied, so no tick is lost.

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from newtonapf.errors import InputError, UnknownNameError
+from newtonapf.interrupts import is_interrupt
 from newtonapf.problem import Evaluation, Problem
 from newtonapf.solver.directions import METHODS, make_direction
 from newtonapf.solver.newton import Damping
@@ -305,6 +306,10 @@ def solve(
                 elif norm < stepper.policy.min_step or stall.stalled(it, ev.value):
                     reason = "stagnation"
     except KeyboardInterrupt:
+        reason = "interrupted"
+    except SystemError as e:  # an interrupt inside numba's dispatcher comes wrapped
+        if not is_interrupt(e):
+            raise
         reason = "interrupted"
     except NumericalError:
         reason = "numerical_error"
