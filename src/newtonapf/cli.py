@@ -390,7 +390,6 @@ def cmd_simulate(args: argparse.Namespace, signals: _Signals) -> int:
         0 when the goal was reached with no violation, 1 when not, 130/143 when
         interrupted.
     """
-    from newtonapf.control import Controller
     from newtonapf.control.simulate import simulate, simulation_summary, write_simulation_csv
 
     args.plot = None
@@ -403,13 +402,10 @@ def cmd_simulate(args: argparse.Namespace, signals: _Signals) -> int:
     control = scene.control
     rate = args.rate or control.rate
     duration = args.duration or control.duration
-    vmax = args.max_joint_velocity or control.max_joint_velocity
     hold = control.hold if args.hold is None else args.hold
     method = args.method or scene.settings.method
     problem = scene.problem
-    controller = Controller(problem, rate=rate, max_joint_velocity=vmax, method=method,
-                            max_joint_acceleration=control.max_joint_acceleration,
-                            beta=scene.settings.beta)
+    controller = scene.controller(rate, args.max_joint_velocity, method)
     shown = wants_progress(args.progress, args.quiet)
     ticks = int(duration * rate)
     with TerminalProgress(shown, ticks, scene.name) as progress:

@@ -109,14 +109,10 @@ def _plan(scene: Any, check: Callable[[Any], None]) -> dict[str, Any]:
 
 
 def _control(scene: Any, check: Callable[[Any], None]) -> dict[str, Any]:
-    from newtonapf.control import Controller
     from newtonapf.control.simulate import simulate, simulation_summary
 
     c = scene.control
-    controller = Controller(scene.problem, rate=c.rate, max_joint_velocity=c.max_joint_velocity,
-                            method=scene.settings.method,
-                            max_joint_acceleration=c.max_joint_acceleration,
-                            beta=scene.settings.beta)
+    controller = scene.controller()
     t0 = time.perf_counter()
     result = simulate(scene.problem, scene.q0, controller, motion=scene.motion,
                       duration=c.duration, hold=c.hold, tolerance=scene.settings.tolerance,

@@ -17,7 +17,7 @@ import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -40,6 +40,9 @@ from newtonapf.scene import schema
 from newtonapf.scene.motion import ControlSettings, MotionSpec, check_control, split_motion
 from newtonapf.solver.newton import Damping
 from newtonapf.solver.run import SolverSettings, default_damping
+
+if TYPE_CHECKING:
+    from newtonapf.control import Controller
 
 
 @dataclass(frozen=True, eq=False)
@@ -371,6 +374,31 @@ class Scene:
     config: dict[str, Any]
     motion: WorldMotion | None = None
     control: ControlSettings = ControlSettings()
+
+    def controller(
+        self,
+        rate: float | None = None,
+        max_joint_velocity: float | None = None,
+        method: str | None = None,
+    ) -> Controller:
+        """A :class:`~newtonapf.control.Controller` for this scene, from its ``[control]`` table.
+
+        Args:
+            rate: Control rate [Hz]; None for ``control.rate``.
+            max_joint_velocity: Joint speed limit [rad/s]; None for
+                ``control.max_joint_velocity`` (or the robot's own).
+            method: ``newton`` | ``gd`` | ``momentum``; None for ``solver.method``.
+        """
+        from newtonapf.control import Controller
+
+        c = self.control
+        return Controller(
+            self.problem, rate=c.rate if rate is None else rate,
+            max_joint_velocity=c.max_joint_velocity if max_joint_velocity is None
+            else max_joint_velocity,
+            method=method or self.settings.method,
+            max_joint_acceleration=c.max_joint_acceleration, beta=self.settings.beta,
+        )
 
     def with_overrides(
         self, method: str | None = None, step: str | None = None, **solver_kw: Any

@@ -20,7 +20,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from newtonapf.control import Controller
 from newtonapf.control.motion import WorldMotion
 from newtonapf.errors import NewtonAPFError
 from newtonapf.fields.orientation import OrientationAttraction
@@ -217,12 +216,7 @@ class LiveLoop:
         return self._thread is not None and self._thread.is_alive()
 
     def _build_controller(self) -> None:
-        c = self.scene.control
-        self.controller = Controller(
-            self.problem, rate=self.rate, max_joint_velocity=c.max_joint_velocity,
-            method=self.method, max_joint_acceleration=c.max_joint_acceleration,
-            beta=self.scene.settings.beta,
-        )
+        self.controller = self.scene.controller(self.rate, method=self.method)
 
     def _apply_requests(self) -> bool:
         """Apply what other threads asked for; whether to step one tick while paused."""
