@@ -15,7 +15,7 @@ payload into a row (a flat dict). The executor guarantees one row per job:
   functions are deterministic, so the rows are those of a serial run.
 
 Jobs are grouped into batches (tasks) of several jobs, so that Dask's per-task cost
-(about a millisecond on a local cluster, measured by ``benchmarks/bench_dask.py``) stays
+(4-5 ms on a 2-core local cluster, measured by ``benchmarks/bench_dask.py``) stays
 small next to the runs'. Rows reach ``on_rows`` as each batch finishes, in completion
 order; callers sort them.
 """
@@ -83,16 +83,25 @@ def batches(jobs: Sequence[Job], size: int) -> list[list[Job]]:
     return [list(jobs[i:i + size]) for i in range(0, len(jobs), size)]
 
 
+def error_message(e: Exception) -> str:
+    """A job's exception as one line: type, message and the innermost frame.
+
+    Raises:
+        KeyboardInterrupt: When ``e`` is an interrupt that C code wrapped: the sweep
+            stops, as on a plain Ctrl-C.
+    """
+    if is_interrupt(e):
+        raise KeyboardInterrupt from e
+    where = traceback.extract_tb(e.__traceback__)[-1]
+    return f"{type(e).__name__}: {e} ({where.filename}:{where.lineno})"
+
+
 def guarded(fn: JobFunction, job: Job, fail_row: FailRow) -> Row:
     """``fn(job.payload)``, or the failure row when it raises (KeyboardInterrupt passes)."""
     try:
         return fn(job.payload)
     except Exception as e:  # noqa: BLE001 - a job that raises is a row, not a crash
-        if is_interrupt(e):  # Ctrl-C inside C code: stop, as a plain Ctrl-C would
-            raise KeyboardInterrupt from e
-        where = traceback.extract_tb(e.__traceback__)[-1]
-        return fail_row(job, "error",
-                        f"{type(e).__name__}: {e} ({where.filename}:{where.lineno})")
+        return fail_row(job, "error", error_message(e))
 
 
 # Worker side. ``_CURRENT`` is per worker process; each worker runs one job at a time.

@@ -25,10 +25,10 @@ checked again by the scene loader on the first scene (:func:`check_overrides`).
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import json
-import math
 import os
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -109,6 +109,10 @@ class Suite:
 
     def grid_points(self) -> list[dict[str, Any]]:
         """Every point of the grid (a Cartesian product, last key fastest); ``[{}]`` without."""
+        return self._points
+
+    @functools.cached_property
+    def _points(self) -> list[dict[str, Any]]:
         keys = self.grid_keys
         return [dict(zip(keys, values, strict=True))
                 for values in itertools.product(*(self.grid[k] for k in keys))]
@@ -228,8 +232,6 @@ def suite_from_dict(d: Any, source: str = "<dict>") -> Suite:
         raise
     except InputError as e:
         raise SuiteError(e.field, e.reason) from None
-    if not math.isfinite(timeout):  # pragma: no cover - schema.number refuses inf
-        raise SuiteError("timeout", "must be finite")
     return Suite(name, family, seed, count, timeout, params, variants, grid, source)
 
 

@@ -70,9 +70,10 @@ def check_overrides(suite: Suite, scene0: DrawnScene) -> None:
 def specs(suite: Suite, scene: DrawnScene, runs: list[RunId]) -> list[Job]:
     """The jobs of one drawn scene's runs."""
     meta = {f"scene.{k}": v for k, v in scene.meta.items()}
+    points = suite.grid_points()
     jobs = []
     for r in runs:
-        point = suite.grid_points()[r.grid]
+        point = points[r.grid]
         identity = {
             "scene": r.scene, "variant": r.variant, "grid": r.grid,
             "family": suite.family.name, "seed": suite.seed, "redraws": scene.redraws,
@@ -127,15 +128,13 @@ def run_suite(
         if str(r) not in journal.rows:
             todo.setdefault(r.scene, []).append(r)
     jobs: list[Job] = []
-    first = True
     for index, runs in todo.items():
         scene = draw_scene(suite.family, suite.params, suite.seed, index)
-        if first:
+        if not jobs:  # the first scene: a bad override fails before the others are drawn
             try:
                 check_overrides(suite, scene)
             except SuiteError as e:
                 raise SuiteError(f"{suite.source}: {e.field}", e.reason) from None
-            first = False
         jobs.extend(specs(suite, scene, runs))
     cluster = None
     if jobs and (scheduler is not None or workers != 1):

@@ -17,16 +17,15 @@ from __future__ import annotations
 import json
 import math
 import time
-import traceback
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from newtonapf.bench.executor import error_message
 from newtonapf.bench.overrides import apply_overrides, split_run_keys
 from newtonapf.errors import InputError
-from newtonapf.interrupts import is_interrupt
 
 STATUSES = ("ok", "refused", "nan", "timeout", "error")
 """Every ``status`` a row can have."""
@@ -141,13 +140,9 @@ def run(spec: RunSpec) -> dict[str, Any]:
     from newtonapf.scene.build import scene_from_dict
 
     t0 = time.perf_counter()
-    scene_keys, run_keys = split_run_keys(spec.overrides)
-    mode = run_keys.get("mode", spec.mode)
-    row: dict[str, Any] = {
-        **spec.identity, "id": spec.id,
-        "overrides": json.dumps(spec.overrides, sort_keys=True), "mode": mode,
-        "status": "ok", "success": False, "reason": None, "error": None,
-    }
+    scene_keys, _ = split_run_keys(spec.overrides)
+    row = _head(spec, "ok", None, None)
+    mode = row["mode"]
     check = _deadline(spec.timeout)
     try:
         with np.errstate(all="ignore"):
@@ -161,11 +156,7 @@ def run(spec: RunSpec) -> dict[str, Any]:
     except RunTimeoutError as e:
         row.update(status="timeout", reason="timeout", error=str(e))
     except Exception as e:  # noqa: BLE001 - a run that raises is a failed row, not a crash
-        if is_interrupt(e):  # Ctrl-C inside numba's dispatcher: stop the sweep
-            raise KeyboardInterrupt from e
-        where = traceback.extract_tb(e.__traceback__)[-1]
-        row.update(status="error", reason="error",
-                   error=f"{type(e).__name__}: {e} ({where.filename}:{where.lineno})")
+        row.update(status="error", reason="error", error=error_message(e))
     else:
         if summary.get("reason") == "interrupted":  # Ctrl-C inside the solver: stop the sweep
             raise KeyboardInterrupt
@@ -186,12 +177,16 @@ def failed_row(job: Any, status: str, message: str) -> dict[str, Any]:
         status: ``error`` or ``timeout``.
         message: What happened, one line.
     """
-    spec: RunSpec = job.payload
+    return {**_head(job.payload, status, status, message), "wall_seconds": None}
+
+
+def _head(spec: RunSpec, status: str, reason: str | None, error: str | None) -> dict[str, Any]:
+    """A row's identity and outcome columns, before any summary: not a success yet."""
     _, run_keys = split_run_keys(spec.overrides)
     return {
         **spec.identity, "id": spec.id, "overrides": json.dumps(spec.overrides, sort_keys=True),
         "mode": run_keys.get("mode", spec.mode), "status": status, "success": False,
-        "reason": status, "error": message, "wall_seconds": None,
+        "reason": reason, "error": error,
     }
 
 
