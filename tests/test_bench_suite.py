@@ -268,7 +268,7 @@ def test_bench_on_a_local_cluster_from_the_command_line(tmp_path: Path) -> None:
 
 def test_an_interrupted_sweep_keeps_its_rows_and_resumes(tmp_path: Path) -> None:
     path = _write(tmp_path, TOML + '\n[[variants]]\n"solver.method" = "gd"\n'
-                                   '"solver.max_iterations" = 400\n')
+                                   '"solver.max_iterations" = 2000\n')
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "newtonapf", "bench", str(path), "--workers", "1",
            "--out", str(out), "--quiet"]
