@@ -83,18 +83,14 @@ def home(name: str) -> np.ndarray:
 
 
 def self_clear(robot: Any, state: Any, rho0: float) -> bool:
-    """Whether every checked capsule pair is more than ``rho0`` [m] apart at ``state``."""
-    from newtonapf.geometry.segments import closest_between_segments
+    """Whether every checked capsule pair is more than ``rho0`` [m] apart at ``state``.
 
-    pairs = robot.self_pairs
-    if pairs.size == 0:
-        return True
-    i, j = pairs[:, 0], pairs[:, 1]
-    _, _, p1, p2 = closest_between_segments(
-        state.seg_a[i], state.seg_b[i], state.seg_a[j], state.seg_b[j]
-    )
-    gap = np.linalg.norm(p1 - p2, axis=1) - robot.radii[i] - robot.radii[j]
-    return bool(gap.min() > rho0)
+    Measured exactly by the world's own self-collision distances (no broad phase).
+    """
+    from newtonapf.geometry.proximity import World
+
+    gaps = World(robot, []).proximity(state, math.inf, math.inf).self_rho
+    return bool(gaps.size == 0 or gaps.min() > rho0)
 
 
 def above_floor(robot: Any, state: Any) -> bool:
