@@ -229,12 +229,10 @@ def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.nd
     Returns:
         (n,) distance of ``p`` to each segment [m].
     """
-    ab = b - a
-    den = np.einsum("ij,ij->i", ab, ab)
-    t = np.einsum("ij,ij->i", p - a, ab) / np.where(den > 0, den, 1.0)
-    t = np.clip(t, 0.0, 1.0)
-    closest = a + t[:, None] * ab
-    return np.linalg.norm(p - closest, axis=1)
+    from newtonapf.geometry.segments import closest_on_segments_to_points
+
+    _, closest = closest_on_segments_to_points(a, b, np.asarray(p, dtype=float)[None])
+    return np.linalg.norm(closest[:, 0] - p, axis=1)
 
 
 def plain(x: Any) -> Any:
