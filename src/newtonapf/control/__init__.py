@@ -1,6 +1,19 @@
-"""Real-time reactive control: one safe damped Newton step per control tick."""
+"""Real-time reactive control: one safe, smooth, limit-respecting command per control tick."""
 
-from newtonapf.control.controller import Controller, TickReport, default_velocity_limits
+from newtonapf.control.controller import LAWS, Command, Controller, TickReport
+from newtonapf.control.law import DEFAULT_GAIN, TrackingLaw
+from newtonapf.control.limits import JointLimits, default_limits, default_velocity_limits
 from newtonapf.control.velocity import VelocityStep
 
-__all__ = ["Controller", "TickReport", "VelocityStep", "default_velocity_limits"]
+__all__ = [
+    "DEFAULT_GAIN",
+    "LAWS",
+    "Command",
+    "Controller",
+    "JointLimits",
+    "TickReport",
+    "TrackingLaw",
+    "VelocityStep",
+    "default_limits",
+    "default_velocity_limits",
+]

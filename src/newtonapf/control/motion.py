@@ -132,6 +132,23 @@ class WorldMotion:
         """Whether any obstacle moves."""
         return bool(self.motions)
 
+    def forecast(self, t: float, horizon: float, samples: int = 9) -> dict[int, np.ndarray]:
+        """The known future of every obstacle on a path: its reference point over the horizon.
+
+        Args:
+            t: Now [s].
+            horizon: How far ahead [s].
+            samples: Instants from ``t`` to ``t + horizon``, evenly spaced.
+
+        Returns:
+            Obstacle index -> (samples, d) reference points [m], for obstacles moving along
+            a :class:`PathMotion` (the others move at their constant velocity, which the
+            filter predicts from the world's velocities itself).
+        """
+        times = t + np.linspace(0.0, horizon, samples)
+        return {i: np.array([m.position(float(s)) for s in times])
+                for i, m in self.motions.items() if isinstance(m, PathMotion)}
+
     def apply(self, t: float) -> None:
         """Move every obstacle to its place at time ``t`` [s], with its velocity."""
         if not self.motions:

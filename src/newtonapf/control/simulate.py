@@ -1,4 +1,10 @@
-"""Step the controller in simulated time: kinematic integration, obstacles moved by the scene."""
+"""Step the controller in simulated time: obstacles moved by the scene, the arm by a plant.
+
+The default plant is kinematic (:class:`KinematicPlant`): the arm is exactly where the
+command puts it. ``newtonapf simulate --physics mujoco`` uses
+:class:`newtonapf.control.physics.MujocoPlant` instead: the arm's dynamics, tracked by
+joint actuators, and MuJoCo's own contacts.
+"""
 
 from __future__ import annotations
 
@@ -7,8 +13,8 @@ import math
 import os
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -19,6 +25,44 @@ from newtonapf.problem import Problem
 from newtonapf.solver.run import PROGRESS_PERIOD, ProgressReport
 from newtonapf.summary import exact_clearances, exact_run_minimum, finite_or_none
 
+REVERSAL_FLOOR = 1e-3
+"""Commanded speeds [rad/s] below which a sign change is not counted as a reversal."""
+
+
+class Plant(Protocol):
+    """What the controller drives: it reads the measured state, and is sent the command."""
+
+    def reset(self, q: np.ndarray) -> None:
+        """Put the arm at rest at ``q`` [rad]."""
+
+    def measure(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q [rad], qdot [rad/s]) measured now."""
+
+    def apply(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, t: float) -> None:
+        """Track the command (position, velocity, acceleration) for one tick ending at ``t``."""
+
+
+class KinematicPlant:
+    """The arm is where the command puts it: ``q`` is the command's own position."""
+
+    def __init__(self) -> None:
+        self._q = np.zeros(0)
+        self._qd = np.zeros(0)
+
+    def reset(self, q: np.ndarray) -> None:
+        """See :meth:`Plant.reset`."""
+        self._q = np.array(q, dtype=float)
+        self._qd = np.zeros_like(self._q)
+
+    def measure(self) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Plant.measure`."""
+        return self._q.copy(), self._qd.copy()
+
+    def apply(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, t: float) -> None:
+        """See :meth:`Plant.apply`."""
+        self._q = np.array(q, dtype=float)
+        self._qd = np.array(qd, dtype=float)
+
 
 @dataclass(frozen=True)
 class SimulationResult:
@@ -26,14 +70,16 @@ class SimulationResult:
 
     Attributes:
         reason: ``goal`` | ``duration`` | ``interrupted`` | ``numerical_error``.
-        converged: The goal was reached.
+        converged: The run ENDED at the goal (position and orientation within their
+            tolerances, every pair clear): a held run pushed off the goal is not.
         t: (T + 1,) tick times [s].
-        q: (T + 1, nq) configurations [rad].
-        clearance: (T + 1,) smallest clearance ``rho - rho0`` at each tick [m].
+        q: (T + 1, nq) measured configurations [rad].
+        clearance: (T + 1,) smallest clearance ``rho - rho0`` at each tick [m], with the
+            obstacles where they were at that tick's time.
         self_clearance: (T + 1,) smallest self-collision clearance at each tick [m].
         error: (T + 1,) position error of the goal frame [m].
         orientation_error: (T + 1,) its orientation error [rad] (zeros without one).
-        qdot: (T, nq) the command of each tick [rad/s].
+        qdot: (T, nq) the commanded velocity at the end of each tick [rad/s].
         latency: (T,) compute time of each tick [s].
         recovery: (T,) which ticks were recoveries.
         time_to_goal: First time within the tolerances [s], or None.
@@ -43,6 +89,15 @@ class SimulationResult:
             each minus its own rho0 [m] (``clearance`` holds lower bounds for pairs the
             broad phase found far apart).
         min_self_clearance: Likewise over self pairs only [m].
+        q_cmd: (T + 1, nq) commanded positions [rad] (row 0: the start).
+        qd_cmd: (T + 1, nq) commanded velocities [rad/s] (row 0: 0).
+        qdd_cmd: (T + 1, nq) commanded accelerations [rad/s^2] (row 0: 0).
+        kinds: (T,) what each tick commanded (:data:`newtonapf.control.controller.KINDS`).
+        at_goal: (T + 1,) which ticks were within the tolerances.
+        limits: The limits the controller used (``as_dict`` of its JointLimits).
+        counts: The controller's counters: ``safe_stops``, ``evasions``,
+            ``infeasible_ticks``, ``failures``.
+        extra: Further summary keys from the plant (``contacts``, ``tracking_error``).
     """
 
     reason: str
@@ -61,6 +116,14 @@ class SimulationResult:
     has_orientation: bool
     min_clearance: float = math.inf
     min_self_clearance: float = math.inf
+    q_cmd: np.ndarray | None = None
+    qd_cmd: np.ndarray | None = None
+    qdd_cmd: np.ndarray | None = None
+    kinds: tuple[str, ...] = ()
+    at_goal: np.ndarray | None = None
+    limits: dict[str, list[float]] | None = None
+    counts: dict[str, int] = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)
 
     @property
     def ticks(self) -> int:
@@ -82,6 +145,13 @@ class SimulationResult:
         """Ticks whose compute time exceeded the tick length ``1 / rate``."""
         return int(np.count_nonzero(self.latency > 1.0 / self.rate))
 
+    @property
+    def time_at_goal(self) -> float:
+        """Time [s] spent within the tolerances (ticks at the goal times the tick length)."""
+        if self.at_goal is None or not self.at_goal.size:
+            return 0.0
+        return float(np.count_nonzero(self.at_goal[1:])) / self.rate
+
 
 Progress = Callable[[ProgressReport], None]
 """Called with a :class:`~newtonapf.solver.run.ProgressReport` (``iteration`` is the tick)."""
@@ -97,13 +167,15 @@ def simulate(
     tolerance: float = 0.01,
     orientation_tolerance: float = 0.02,
     progress: Progress | None = None,
+    plant: Plant | None = None,
 ) -> SimulationResult:
     """Run ``controller`` from ``q0`` for ``duration`` seconds of simulated time.
 
-    Each tick: move the obstacles to the tick's time, ask the controller for a joint
-    velocity at the current configuration, integrate it over one tick. The run stops at
-    the goal (unless ``hold``), at the duration, or on KeyboardInterrupt
-    (``interrupted``, every tick so far kept).
+    Each tick: move the obstacles to the tick's time (and give the controller their
+    known motion over its horizon), measure the arm, ask the controller for its
+    command, let the plant track it over one tick. The run stops at the goal (unless
+    ``hold``), at the duration, or on KeyboardInterrupt (``interrupted``, every tick so
+    far kept).
 
     Args:
         problem: The controller's problem.
@@ -116,6 +188,7 @@ def simulate(
         orientation_tolerance: Goal tolerance on the orientation [rad].
         progress: Optional callback, at most every
             :data:`~newtonapf.solver.run.PROGRESS_PERIOD` seconds of wall time.
+        plant: What the command drives; None for :class:`KinematicPlant`.
 
     Raises:
         CollisionAtStartError: When ``q0`` is in collision with the world at t = 0.
@@ -125,9 +198,13 @@ def simulate(
     if motion is not None:
         motion.apply(0.0)
     problem.check_start(q0)
+    plant = plant or KinematicPlant()
+    plant.reset(np.asarray(q0, dtype=float))
+    controller.reset(q0)
     q = np.array(q0, dtype=float)
-    ts, qs, cl, scl, err, ang = [], [], [], [], [], []
-    qdots, lat, rec = [], [], []
+    ts, qs, cl, scl, err, ang, goal = [], [], [], [], [], [], []
+    qdots, lat, rec, kinds = [], [], [], []
+    cq, cqd, cqdd = [q.copy()], [np.zeros_like(q)], [np.zeros_like(q)]
     has_orientation = len(problem.goal_fields) > 1
     reason, time_to_goal = "duration", None
     tick = 0
@@ -142,13 +219,17 @@ def simulate(
         scl.append(float(c.self_pairs.min()) if c.self_pairs.size else math.inf)
         err.append(pos)
         ang.append(a)
-        return pos < tolerance and a < orientation_tolerance and c.safe
+        reached = pos < tolerance and a < orientation_tolerance and c.safe
+        goal.append(reached)
+        return reached
 
     try:
         with np.errstate(all="ignore"):
             while True:
                 t = tick * dt
-                qdot = controller.step(q)
+                _forecast(controller, motion, t)
+                q, qd_meas = plant.measure()
+                qdot = controller.step(q, qd_meas)
                 ev = controller.last.evaluation
                 reached = record(t, ev)
                 if reached and time_to_goal is None:
@@ -158,16 +239,21 @@ def simulate(
                         break
                 if tick >= n_ticks:
                     break
+                c = controller.command
                 qdots.append(qdot)
                 lat.append(controller.last.latency)
                 rec.append(controller.last.recovery)
-                q = q + qdot * dt
-                if not np.all(np.isfinite(q)):  # pragma: no cover - the controller is finite
-                    reason = "numerical_error"
-                    break
+                kinds.append(controller.last.kind)
+                cq.append(c.q.copy())
+                cqd.append(c.qd.copy())
+                cqdd.append(c.qdd.copy())
                 tick += 1
                 if motion is not None:
                     motion.apply(tick * dt)
+                plant.apply(c.q, c.qd, c.qdd, tick * dt)
+                if not np.all(np.isfinite(plant.measure()[0])):  # pragma: no cover
+                    reason = "numerical_error"
+                    break
                 if progress is not None:
                     now = time.perf_counter()
                     if now - last_report >= PROGRESS_PERIOD:
@@ -184,20 +270,30 @@ def simulate(
         reason = "interrupted"
     # An interrupt can land anywhere in a tick: keep the rows every list has, and the
     # state reached by the last command applied, so no tick is lost.
-    rows = min(len(ts), len(qs), len(cl), len(scl), len(err), len(ang))
-    n = min(len(qdots), len(lat), len(rec))
-    if n >= rows and np.all(np.isfinite(q)):
-        del ts[rows:], qs[rows:], cl[rows:], scl[rows:], err[rows:], ang[rows:]
-        with np.errstate(all="ignore"):
-            record(rows * dt, problem.evaluate(q))
-        rows += 1
+    rows = min(len(ts), len(qs), len(cl), len(scl), len(err), len(ang), len(goal))
+    n = min(len(qdots), len(lat), len(rec), len(kinds), len(cq) - 1, len(cqd) - 1,
+            len(cqdd) - 1)
+    if n >= rows:
+        q_last = plant.measure()[0]
+        if np.all(np.isfinite(q_last)):
+            del ts[rows:], qs[rows:], cl[rows:], scl[rows:], err[rows:], ang[rows:]
+            del goal[rows:]
+            q = q_last
+            with np.errstate(all="ignore"):
+                record(rows * dt, problem.evaluate(q))
+            rows += 1
+    rows = min(rows, n + 1)
     minimum, self_minimum = _exact_minima(
         problem, motion, ts[:rows], qs[:rows], np.array(cl[:rows]), np.array(scl[:rows])
     )
     nq = problem.nq
+    at_goal = np.array(goal[:rows], dtype=bool)
+    counts = {"safe_stops": controller.safe_stops, "evasions": controller.evasions,
+              "infeasible_ticks": controller.infeasible_ticks, "failures": controller.failures}
+    extra = dict(getattr(plant, "summary", dict)())
     return SimulationResult(
         reason=reason,
-        converged=time_to_goal is not None,
+        converged=bool(rows and at_goal[-1]),
         t=np.array(ts[:rows]),
         q=np.array(qs[:rows]).reshape(rows, nq),
         clearance=np.array(cl[:rows]),
@@ -212,7 +308,23 @@ def simulate(
         has_orientation=has_orientation,
         min_clearance=minimum,
         min_self_clearance=self_minimum,
+        q_cmd=np.array(cq[:rows]).reshape(rows, nq),
+        qd_cmd=np.array(cqd[:rows]).reshape(rows, nq),
+        qdd_cmd=np.array(cqdd[:rows]).reshape(rows, nq),
+        kinds=tuple(kinds[: rows - 1]),
+        at_goal=at_goal,
+        limits=controller.limits.as_dict(),
+        counts=counts,
+        extra=extra,
     )
+
+
+def _forecast(controller: Controller, motion: WorldMotion | None, t: float) -> None:
+    """Give the controller's filter the obstacles' known motion over its horizon."""
+    filt = getattr(controller, "filter", None)
+    if filt is None or motion is None or not motion.moving or filt.horizon <= 0.0:
+        return
+    filt.forecast = motion.forecast(t, filt.horizon)
 
 
 def _exact_minima(
@@ -250,19 +362,50 @@ def _exact_minima(
     return every.clearance, own.clearance
 
 
+def velocity_reversals(qd: np.ndarray, floor: float = REVERSAL_FLOOR) -> list[int]:
+    """Per joint, the sign changes of its commanded velocity, ignoring ``|qd| < floor``.
+
+    Args:
+        qd: (T, nq) commanded velocities [rad/s].
+        floor: Speeds below this [rad/s] are skipped, not counted as a sign.
+    """
+    out = []
+    for j in range(qd.shape[1] if qd.ndim == 2 else 0):
+        v = qd[:, j]
+        s = np.sign(v[np.abs(v) >= floor])
+        out.append(int(np.count_nonzero(s[1:] != s[:-1])))
+    return out
+
+
+def peak_rates(x: np.ndarray, rate: float) -> list[float]:
+    """Per joint, the largest ``|x[k+1] - x[k]| * rate`` of a sampled command (T + 1, nq)."""
+    if x.shape[0] < 2:
+        return [0.0] * (x.shape[1] if x.ndim == 2 else 0)
+    return [float(v) for v in np.abs(np.diff(x, axis=0)).max(axis=0) * rate]
+
+
 def simulation_summary(result: SimulationResult) -> dict[str, Any]:
     """The run's headline numbers, with ``plan``'s names where the meaning is the same.
 
     Returns:
-        JSON-able keys: ``converged``, ``reason``, ``final_error`` [m],
-        ``final_orientation_error`` [rad] or None, ``min_clearance`` [m],
-        ``min_self_clearance`` [m] (None without self pairs), ``time_to_goal`` [s] or
-        None, ``violations``, ``recoveries``, ``ticks``, ``deadline_misses``,
-        ``latency_us`` ``{p50, p99, max}``, ``max_joint_speed`` [rad/s], ``rate`` [Hz].
+        JSON-able keys: ``converged`` (the run ended at the goal), ``reason``,
+        ``final_error`` [m], ``final_orientation_error`` [rad] or None, ``min_clearance``
+        [m], ``min_self_clearance`` [m] (None without self pairs), ``time_to_goal`` [s]
+        (the first arrival) or None, ``time_at_goal`` [s], ``violations``,
+        ``recoveries``, ``safe_stops``, ``evasions``, ``infeasible_ticks``, ``ticks``,
+        ``deadline_misses``, ``latency_us`` ``{p50, p99, max}``, ``max_joint_speed``
+        [rad/s], ``peak_joint_acceleration`` [rad/s^2] and ``peak_joint_jerk``
+        [rad/s^3] per joint (finite differences of the commanded velocity and
+        acceleration), ``limits`` ``{velocity, acceleration, jerk}`` per joint as used,
+        ``velocity_reversals`` per joint, ``rate`` [Hz], and the plant's keys
+        (``contacts``, ``tracking_error`` with ``--physics mujoco``).
     """
     lat = result.latency * 1e6
     pct = (lambda p: float(np.percentile(lat, p))) if lat.size else (lambda p: None)
-    return {
+    nq = result.q.shape[1]
+    qd = result.qd_cmd if result.qd_cmd is not None else np.zeros((1, nq))
+    qdd = result.qdd_cmd if result.qdd_cmd is not None else np.zeros((1, nq))
+    out = {
         "converged": bool(result.converged),
         "reason": result.reason,
         "final_error": finite_or_none(result.error[-1]),
@@ -272,22 +415,41 @@ def simulation_summary(result: SimulationResult) -> dict[str, Any]:
         "min_clearance": finite_or_none(result.min_clearance),
         "min_self_clearance": finite_or_none(result.min_self_clearance),
         "time_to_goal": result.time_to_goal,
+        "time_at_goal": result.time_at_goal,
         "violations": result.violations,
         "recoveries": result.recoveries,
+        "safe_stops": int(result.counts.get("safe_stops", 0)),
+        "evasions": int(result.counts.get("evasions", 0)),
+        "infeasible_ticks": int(result.counts.get("infeasible_ticks", 0)),
         "ticks": result.ticks,
         "deadline_misses": result.deadline_misses,
         "latency_us": {"p50": pct(50), "p99": pct(99), "max": float(lat.max()) if lat.size
                        else None},
         "max_joint_speed": float(np.abs(result.qdot).max()) if result.qdot.size else 0.0,
+        "peak_joint_acceleration": peak_rates(qd, result.rate),
+        "peak_joint_jerk": peak_rates(qdd, result.rate),
+        "limits": result.limits,
+        "velocity_reversals": velocity_reversals(qd[1:]),
         "rate": result.rate,
     }
+    out.update(result.extra)
+    return out
 
 
 def write_simulation_csv(path: str | os.PathLike[str], result: SimulationResult) -> None:
-    """Write ``t,q1..qN``, one row per tick, row 0 at t = 0 [s, rad]."""
+    """Write ``t,q1..qN,qd1..qdN,qdd1..qddN``: the commanded trajectory, row 0 at t = 0.
+
+    Units: s, rad, rad/s, rad/s^2. Each row is the command at the end of the tick that
+    ends at ``t`` (row 0: the start, at rest).
+    """
     nq = result.q.shape[1]
+    q = result.q_cmd if result.q_cmd is not None else result.q
+    qd = result.qd_cmd if result.qd_cmd is not None else np.zeros_like(q)
+    qdd = result.qdd_cmd if result.qdd_cmd is not None else np.zeros_like(q)
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["t", *(f"q{i + 1}" for i in range(nq))])
-        for t, q in zip(result.t, result.q, strict=True):
-            w.writerow([repr(float(t)), *(repr(float(x)) for x in q)])
+        w.writerow(["t", *(f"q{i + 1}" for i in range(nq)), *(f"qd{i + 1}" for i in range(nq)),
+                    *(f"qdd{i + 1}" for i in range(nq))])
+        for k, t in enumerate(result.t):
+            w.writerow([repr(float(t)), *(repr(float(x)) for x in q[k]),
+                        *(repr(float(x)) for x in qd[k]), *(repr(float(x)) for x in qdd[k])])

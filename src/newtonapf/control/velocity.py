@@ -1,43 +1,18 @@
-"""The controller's step policy: the direction, as a joint velocity within its limits."""
+"""The legacy law's step policy: the direction at full speed, cut back until safe.
+
+Kept as the baseline ``control.law = "legacy"`` (see :data:`newtonapf.control.controller.LAWS`).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
 from newtonapf.assembly import Model
+from newtonapf.control.law import scale_to_limits
 from newtonapf.problem import Evaluation, Problem
 from newtonapf.solver.directions import Direction
 from newtonapf.solver.policies import StepOutcome, StepPolicy, blocked_joints, clamp_to_limits
 from newtonapf.solver.safety import step_is_safe
-
-
-def scale_to_limits(dq: np.ndarray, limit: np.ndarray) -> np.ndarray:
-    """``dq`` scaled uniformly so that no joint exceeds its bound.
-
-    Args:
-        dq: (nq,) a joint displacement [rad].
-        limit: (nq,) largest admissible ``|dq_i|`` [rad], > 0.
-
-    Returns:
-        ``dq * min(1, min_i limit_i / |dq_i|)``: the same direction, within every bound.
-    """
-    a = np.abs(dq)
-    ratio = float(np.max(a / limit)) if a.size else 0.0
-    return dq / ratio if ratio > 1.0 else dq
-
-
-def full_speed(d: np.ndarray, limit: np.ndarray) -> np.ndarray:
-    """``d`` scaled uniformly so that its fastest joint is exactly at its bound.
-
-    Args:
-        d: (nq,) a direction.
-        limit: (nq,) largest admissible ``|dq_i|`` [rad], > 0.
-
-    Returns:
-        (nq,) the scaled displacement [rad]; zeros when ``d`` is zero.
-    """
-    ratio = float(np.max(np.abs(d) / limit)) if d.size else 0.0
-    return d / ratio if ratio > 0.0 else np.zeros_like(d)
 
 
 class VelocityStep(StepPolicy):

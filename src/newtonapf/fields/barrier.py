@@ -1,12 +1,18 @@
 """Scalar repulsion profiles u(rho): zero beyond rho1, infinite at rho0.
 
-Three profiles, each with its value and first two derivatives in closed form:
+Four profiles, each with its value and first two derivatives in closed form:
 
 - ``paper``: eq. 6 of Safeea et al., ``k (1/(rho - rho0) - 1/(rho1 - rho0))``. Continuous
   at rho1, but its slope jumps there by ``k / (rho1 - rho0)^2``.
 - ``paper_c1``: eq. 6 plus ``k (rho - rho1) / (rho1 - rho0)^2``, which cancels that jump,
   so the potential is C1 everywhere. Same k, rho0 and rho1 as ``paper``.
-- ``khatib``: Khatib's original ``0.5 k (1/(rho - rho0) - 1/(rho1 - rho0))^2``, also C1.
+- ``paper_c2``: eq. 6 plus ``k c^2 (rho - rho1) - k c^3 (rho - rho1)^2`` with
+  ``c = 1 / (rho1 - rho0)``, which also cancels the jump of the second derivative at rho1
+  (``2 k c^3``): C2 everywhere, still positive, decreasing and convex on (rho0, rho1).
+  The default: the joint-space Hessian then has no jump where a pair enters the influence
+  zone, so Newton's direction is continuous there, and a controller that follows it does
+  not chatter at the zone's edge (``paper_c1``'s Hessian jumps by ``2 k c^3 J^T n n^T J``).
+- ``khatib``: Khatib's original ``0.5 k (1/(rho - rho0) - 1/(rho1 - rho0))^2``, C1.
 """
 
 from __future__ import annotations
@@ -18,7 +24,7 @@ import numpy as np
 from newtonapf.errors import InputError, UnknownNameError
 from newtonapf.validation import real
 
-PROFILES = ("paper", "paper_c1", "khatib")
+PROFILES = ("paper", "paper_c1", "khatib", "paper_c2")
 
 
 def check_band(rho0: float, rho1: float, name: str = "field", unit: str = "") -> None:
@@ -53,14 +59,14 @@ class Barrier:
         rho0: Forbidden distance [m] (or [rad] for joint limits).
         rho1: Influence distance [m] (or [rad]); ``rho1 > rho0``.
         gain: k_rep [J m] for ``paper``/``paper_c1``, eta [J m^2] for ``khatib``.
-        profile: One of ``paper``, ``paper_c1``, ``khatib``.
+        profile: One of :data:`PROFILES`.
         name: Key prefix used in error messages.
     """
 
     rho0: float
     rho1: float
     gain: float
-    profile: str = "paper_c1"
+    profile: str = "paper_c2"
     name: str = "field"
 
     def __post_init__(self) -> None:
@@ -120,4 +126,10 @@ class Barrier:
         if self.profile == "paper_c1":
             u = u + (k * c * c) * (rho - self.rho1)
             du = du + k * c * c
+        elif self.profile == "paper_c2":
+            y = rho - self.rho1
+            c3 = k * c * c * c
+            u = u + (k * c * c) * y - c3 * y * y
+            du = du + k * c * c - 2.0 * c3 * y
+            d2u = d2u - 2.0 * c3
         return u, du, d2u

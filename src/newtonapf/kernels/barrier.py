@@ -1,4 +1,4 @@
-"""The three repulsion profiles of :mod:`newtonapf.fields.barrier`, compiled.
+"""The four repulsion profiles of :mod:`newtonapf.fields.barrier`, compiled.
 
 A barrier is packed as four numbers ``(profile id, rho0, rho1, gain)``; the formulas
 are those of :meth:`newtonapf.fields.barrier.Barrier._from_excess`, term for term.
@@ -11,7 +11,9 @@ from numba import njit
 
 from newtonapf.fields.barrier import PROFILES, Barrier
 
-PAPER, PAPER_C1, KHATIB = (PROFILES.index(p) for p in ("paper", "paper_c1", "khatib"))
+PAPER, PAPER_C1, KHATIB, PAPER_C2 = (
+    PROFILES.index(p) for p in ("paper", "paper_c1", "khatib", "paper_c2")
+)
 
 
 def pack(barrier: Barrier) -> np.ndarray:
@@ -44,6 +46,12 @@ def derivatives(b: np.ndarray, rho: float) -> tuple[float, float, float]:
     if profile == PAPER_C1:
         u = u + (k * c * c) * (rho - rho1)
         du = du + k * c * c
+    elif profile == PAPER_C2:
+        y = rho - rho1
+        c3 = k * c * c * c
+        u = u + (k * c * c) * y - c3 * y * y
+        du = du + k * c * c - 2.0 * c3 * y
+        d2u = d2u - 2.0 * c3
     return u, du, d2u
 
 

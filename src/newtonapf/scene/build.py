@@ -398,6 +398,8 @@ class Scene:
             else max_joint_velocity,
             method=method or self.settings.method,
             max_joint_acceleration=c.max_joint_acceleration, beta=self.settings.beta,
+            max_joint_jerk=c.max_joint_jerk, gain=c.gain, law=c.law, filter=c.filter,
+            horizon=c.horizon,
         )
 
     def with_overrides(

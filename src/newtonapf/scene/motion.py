@@ -23,6 +23,9 @@ from typing import Any
 
 import numpy as np
 
+from newtonapf.control.controller import FILTERS, LAWS
+from newtonapf.control.filter import DEFAULT_HORIZON
+from newtonapf.control.law import DEFAULT_GAIN
 from newtonapf.control.motion import ConstantVelocity, Motion, PathMotion
 from newtonapf.errors import InputError
 from newtonapf.scene import schema
@@ -33,7 +36,8 @@ MOTION_KEYS = ("velocity", "path", "loop")
 REFERENCE_KEY = {"circle": "center", "sphere": "center", "box": "center", "mesh": "position"}
 """The key that a path replaces, per obstacle type (capsules move ``a`` and ``b``)."""
 
-CONTROL_KEYS = ("rate", "duration", "max_joint_velocity", "max_joint_acceleration", "hold")
+CONTROL_KEYS = ("rate", "duration", "max_joint_velocity", "max_joint_acceleration",
+                "max_joint_jerk", "hold", "gain", "horizon", "law", "filter")
 """Keys of the ``[control]`` table."""
 
 
@@ -128,15 +132,26 @@ class ControlSettings:
         rate: Control rate [Hz].
         duration: Simulated time [s].
         max_joint_velocity: Joint speed limit(s) [rad/s]; None for the robot's own.
-        max_joint_acceleration: Acceleration limit(s) [rad/s^2], or None.
+        max_joint_acceleration: Acceleration limit(s) [rad/s^2]; None for the robot's own
+            (the maker's data, see :mod:`newtonapf.control.limits`).
+        max_joint_jerk: Jerk limit(s) [rad/s^3]; None for the robot's own.
         hold: Run the whole duration after reaching the goal, holding it.
+        gain: The command law's tracking gain [1/s].
+        horizon: The safety filter's prediction horizon for moving obstacles [s].
+        law: ``tracking`` (the default) or ``legacy`` (the law before it, a baseline).
+        filter: ``barrier`` (the velocity-aware safety filter, the default) or ``none``.
     """
 
     rate: float = 1000.0
     duration: float = 10.0
     max_joint_velocity: float | list[float] | None = None
     max_joint_acceleration: float | list[float] | None = None
+    max_joint_jerk: float | list[float] | None = None
     hold: bool = False
+    gain: float = DEFAULT_GAIN
+    horizon: float = DEFAULT_HORIZON
+    law: str = "tracking"
+    filter: str = "barrier"
 
 
 def check_control(value: Any, nq: int) -> ControlSettings:
@@ -147,10 +162,18 @@ def check_control(value: Any, nq: int) -> ControlSettings:
         out["rate"] = schema.number(t["rate"], "control.rate", "Hz", gt=0)
     if "duration" in t:
         out["duration"] = schema.number(t["duration"], "control.duration", "s", gt=0)
-    for name in ("max_joint_velocity", "max_joint_acceleration"):
+    units = {"max_joint_velocity": "rad/s", "max_joint_acceleration": "rad/s^2",
+             "max_joint_jerk": "rad/s^3"}
+    for name, unit in units.items():
         if name in t:
-            unit = "rad/s" if name == "max_joint_velocity" else "rad/s^2"
             out[name] = schema.scalar_or_vector(t[name], f"control.{name}", nq, unit, gt=0)
     if "hold" in t:
         out["hold"] = schema.boolean(t["hold"], "control.hold")
+    if "gain" in t:
+        out["gain"] = schema.number(t["gain"], "control.gain", "1/s", gt=0)
+    if "horizon" in t:
+        out["horizon"] = schema.number(t["horizon"], "control.horizon", "s", ge=0)
+    for name, choices in (("law", LAWS), ("filter", FILTERS)):
+        if name in t:
+            out[name] = schema.choice(t[name], f"control.{name}", choices)
     return ControlSettings(**out)

@@ -278,7 +278,7 @@ def check_field(value: Any) -> dict[str, Any]:
     )
     out = _barrier_table(t, "field", FIELD_DEFAULTS, "m", "k_rep")
     out["k_att"] = number(t.get("k_att", K_ATT), "field.k_att", "J/m^2", gt=0)
-    out["repulsion"] = choice(t.get("repulsion", "paper_c1"), "field.repulsion", PROFILES)
+    out["repulsion"] = choice(t.get("repulsion", "paper_c2"), "field.repulsion", PROFILES)
     out["hessian"] = choice(t.get("hessian", "paper"), "field.hessian", HESSIANS)
     for name, defaults, unit in (
         ("self_collision", SELF_COLLISION_DEFAULTS, "m"),
