@@ -15,6 +15,7 @@ import numpy as np
 
 from newtonapf.control.check import TrackCheck, TrackChecker, joint_room
 from newtonapf.control.filter import DEFAULT_HORIZON, SafetyFilter
+from newtonapf.control.fused import fused_for
 from newtonapf.control.law import DEFAULT_GAIN, TrackingLaw, braking_speed, full_speed
 from newtonapf.control.limits import (
     DEFAULT_VELOCITY,
@@ -137,6 +138,8 @@ class Controller:
         max_evals: Distance queries allowed per track check.
         filter: One of :data:`FILTERS` (the tracking law only).
         horizon: Prediction horizon [s] of the filter's moving-obstacle rows.
+        fused: Run the tick in one compiled call where the kernels cover the problem
+            (:mod:`newtonapf.control.fused`); False keeps the Python tick, its reference.
 
     Raises:
         InputError: On an invalid rate, limit, gain or beta; UnknownNameError on an
@@ -159,6 +162,7 @@ class Controller:
         max_evals: int = 12,
         filter: str = "barrier",  # noqa: A002 - the scene key's name
         horizon: float = DEFAULT_HORIZON,
+        fused: bool = True,
     ) -> None:
         if isinstance(rate, bool) or not (np.isfinite(rate) and rate > 0):
             raise InputError("control.rate", f"must be a finite number > 0 [Hz], got {rate}")
@@ -209,8 +213,12 @@ class Controller:
         """Ticks where no cut of the target was safe among moving obstacles."""
         self.safe_stops = 0
         """Ticks where no cut of the target was proved safe and the arm braked."""
-        self.command = Command(np.zeros(nq), np.zeros(nq), np.zeros(nq))
-        self.last: TickReport | None = None
+        self._cmd = np.zeros((3, nq))
+        self.command = Command(self._cmd[0], self._cmd[1], self._cmd[2])
+        self._last: TickReport | None = None
+        self._pending: tuple | None = None
+        self.fused = fused_for(self) if fused else None
+        """The compiled tick, or None (the Python tick runs)."""
         self._started = False
         self._track = np.zeros((nq, otg.TRACK_ROWS, 5))
         self._nseg = np.zeros(nq, dtype=np.int64)
@@ -225,6 +233,8 @@ class Controller:
         c.qd[:] = 0.0 if qdot is None else qdot
         c.qdd[:] = 0.0
         self._started = True
+        if self.fused is not None:
+            self.fused.reset()
 
     # -- the tick --------------------------------------------------------------------
 
@@ -252,19 +262,52 @@ class Controller:
             raise InputError("q", f"must be {self.problem.nq} finite joint angles [rad]")
         if not self._started:
             self.reset(q, qdot)
+        if self.fused is not None:
+            kind, cuts, checks, infeasible = self.fused.step(q, self._cmd)
+            self._count(kind, infeasible)
+            self.ticks += 1
+            self._last = None
+            self._pending = (self._cmd[1].copy(), kind, cuts, checks, self.fused.target.copy(),
+                             time.perf_counter() - t0)
+            return self._cmd[1].copy()
         ev = self.problem.evaluate(q)
         if self.law == "legacy":
             report = self._legacy(q, ev)
         else:
             report = self._tick(q, ev)
         self.ticks += 1
-        self.last = TickReport(
+        self._pending = None
+        self._last = TickReport(
             self.command.qd.copy(), ev.clearance.minimum, report[0] == "recovery", report[1],
             time.perf_counter() - t0, ev, report[0],
             float(np.linalg.norm(self.problem.attraction.error(ev.state))), report[2],
             report[3],
         )
         return self.command.qd.copy()
+
+    def _count(self, kind: str, infeasible: bool) -> None:
+        """The counters of a fused tick (the Python tick counts where it decides)."""
+        if kind == "recovery":
+            self.recoveries += 1
+        elif kind == "failure":
+            self.failures += 1
+        elif kind == "safe_stop":
+            self.safe_stops += 1
+        elif kind == "evade":
+            self.evasions += 1
+        if infeasible:
+            self.infeasible_ticks += 1
+
+    @property
+    def last(self) -> TickReport | None:
+        """What the last tick did (built when asked for, after a compiled tick)."""
+        if self._last is None and self._pending is not None:
+            qd, kind, cuts, checks, target, latency = self._pending
+            f = self.fused
+            self._last = TickReport(qd, f.clearance_minimum(), kind == "recovery", cuts,
+                                    latency, f.evaluation(), kind, f.goal_error(), checks,
+                                    target)
+        return self._last
 
     def _tick(self, q: np.ndarray, ev: Evaluation) -> tuple[str, int, int, np.ndarray]:
         """One tick of the tracking law: (kind, cuts, checks, target)."""
