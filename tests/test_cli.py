@@ -174,7 +174,8 @@ def test_internal_errors_keep_their_traceback(monkeypatch: pytest.MonkeyPatch) -
 
 def test_plan_paper_test2_with_defaults(tmp_path: Path) -> None:
     traj, summ = tmp_path / "traj.csv", tmp_path / "summary.json"
-    proc = run_cli("plan", "scenes/paper_test2.toml", "--out", str(traj), "--json", str(summ))
+    proc = run_cli("plan", "scenes/paper_test2.toml", "--out", str(traj), "--json", str(summ),
+                   "--timing", "none")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "Traceback" not in proc.stderr
     assert "converged (goal)" in proc.stdout
@@ -232,7 +233,7 @@ def test_overrides_gd_paper(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     traj, summ = tmp_path / "t.csv", tmp_path / "s.json"
     code = main([
         "plan", str(TEST2), "--method", "gd", "--step", "paper", "--max-iterations", "25",
-        "--out", str(traj), "--json", str(summ),
+        "--out", str(traj), "--timing", "none", "--json", str(summ),
     ])
     doc = json.loads(summ.read_text())
     assert code == (0 if doc["converged"] else 1)

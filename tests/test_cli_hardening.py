@@ -68,7 +68,7 @@ def _interrupt_once_solving(tmp_path: Path, sig: int) -> tuple[int, str, str, Pa
     traj, summ = tmp_path / "t.csv", tmp_path / "s.json"
     proc = subprocess.Popen(
         [sys.executable, "-m", "newtonapf.cli", "plan", str(long_scene(tmp_path)),
-         "--progress", "--out", str(traj), "--json", str(summ)],
+         "--progress", "--out", str(traj), "--timing", "none", "--json", str(summ)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
         env={**os.environ, "OPENBLAS_NUM_THREADS": "1"},
     )
@@ -190,7 +190,8 @@ def test_a_numerical_failure_exits_1_and_keeps_the_run(
 
     monkeypatch.setattr(newtonapf.problem.Problem, "model", failing)
     traj, summ = tmp_path / "t.csv", tmp_path / "s.json"
-    code = main(["plan", str(TEST2), "--step", "paper", "--out", str(traj), "--json", str(summ)])
+    code = main(["plan", str(TEST2), "--step", "paper", "--out", str(traj), "--timing", "none",
+                 "--json", str(summ)])
     captured = capsys.readouterr()
     assert code == 1, captured.err
     doc = json.loads(summ.read_text())

@@ -32,7 +32,8 @@ def load_json(path: Path) -> dict[str, Any]:
 
 def test_plan_pose_scene_writes_csv_and_json(tmp_path: Path) -> None:
     traj, summ = tmp_path / "traj.csv", tmp_path / "summary.json"
-    proc = run_cli("plan", "scenes/iiwa_pose.toml", "--out", str(traj), "--json", str(summ))
+    proc = run_cli("plan", "scenes/iiwa_pose.toml", "--out", str(traj), "--json", str(summ),
+                   "--timing", "none")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "converged (goal)" in proc.stdout
     for word in ("final error", "orientation", "min clearance", "joint margin"):

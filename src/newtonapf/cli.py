@@ -36,6 +36,7 @@ from newtonapf.solver import newton_step, solve
 from newtonapf.solver.policies import METHODS, POLICIES
 from newtonapf.solver.run import SolverSettings, default_damping
 from newtonapf.summary import summarize, write_trajectory_csv
+from newtonapf.trajectory.formats import FORMATS
 
 PROG = "newtonapf"
 
@@ -50,6 +51,9 @@ SLOW_RUN = 60.0
 
 SLOW_ITERATION = 1.0
 """Estimated time of one iteration [s] beyond which ``plan`` says so before solving."""
+
+TIMINGS = ("toppra", "none")
+"""``plan --timing``: time-optimal along the verified path, or the bare iterates."""
 
 
 class CommandError(Exception):
@@ -87,7 +91,15 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--max-iterations", type=int, metavar="N",
                       help="override solver.max_iterations")
     plan.add_argument("--out", type=Path, metavar="TRAJ.csv",
-                      help="write the joint trajectory as CSV")
+                      help="write the trajectory: t,q1..qN,qd1..qdN,qdd1..qddN every "
+                           "1/control.rate s, timed along the verified path (see --timing)")
+    plan.add_argument("--timing", choices=TIMINGS,
+                      help="how --out is timed: toppra (default; time-optimal under the joint "
+                           "velocity and acceleration limits) or none (the iterates, "
+                           "iteration,q1..qN, no time)")
+    plan.add_argument("--format", choices=FORMATS,
+                      help="--out as csv (default) or joint_trajectory (JSON with the fields "
+                           "of ROS trajectory_msgs/JointTrajectory)")
     plan.add_argument("--json", type=Path, metavar="SUMMARY.json",
                       help="write the run summary as JSON")
     plan.add_argument("--plot", type=Path, metavar="DIR", help="write figures to DIR")
@@ -325,6 +337,29 @@ def _note(args: argparse.Namespace, text: str) -> None:
         print(f"{PROG}: {text}", file=sys.stderr, flush=True)
 
 
+def check_trajectory_flags(args: argparse.Namespace) -> None:
+    """Refuse, before solving, ``--timing`` and ``--format`` that cannot apply."""
+    for flag, value in (("--timing", args.timing), ("--format", args.format)):
+        if value is not None and args.out is None:
+            raise CommandError(f"{flag} {value}: needs --out")
+    if args.format == "joint_trajectory" and args.timing == "none":
+        raise CommandError("--format joint_trajectory: needs a timed trajectory, "
+                           "not --timing none (choose --timing toppra or --format csv)")
+
+
+def write_plan_trajectory(args: argparse.Namespace, scene: Any, result: Any) -> None:
+    """Write ``--out``: the iterates (``--timing none``) or the timed trajectory."""
+    if args.timing == "none":
+        write_trajectory_csv(args.out, result)
+        return
+    from newtonapf.trajectory import joint_names, scene_trajectory, write_trajectory
+
+    traj = scene_trajectory(scene, result.q)
+    write_trajectory(args.out, traj, joint_names(scene.problem.robot), args.format or "csv")
+    _note(args, f"{args.out}: {traj.t.size} samples every {traj.dt * 1e3:.4g} ms, "
+                f"{traj.duration:.4g} s, within {traj.deviation:.2g} rad of the verified path")
+
+
 def cmd_plan(args: argparse.Namespace, signals: _Signals) -> int:
     """Check outputs, load, override, solve, report.
 
@@ -332,6 +367,7 @@ def cmd_plan(args: argparse.Namespace, signals: _Signals) -> int:
         0 when the goal was reached, 1 when not, 130/143 when interrupted.
     """
     check_outputs(args)
+    check_trajectory_flags(args)
     # Fail before the solve, not after it, when plotting is unavailable.
     plot_run = _optional("newtonapf.plotting", "plot_run", "--plot") if args.plot else None
     scene = load_scene(args.scene)
@@ -354,7 +390,7 @@ def cmd_plan(args: argparse.Namespace, signals: _Signals) -> int:
         result = solve(problem, scene.q0, settings, progress if shown else None)
     summary = summarize(result, problem, settings)
     if args.out is not None:
-        write_trajectory_csv(args.out, result)
+        write_plan_trajectory(args, scene, result)
     if args.json is not None:
         doc = {"scene": scene.name, "path": str(args.scene), **summary}
         args.json.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")

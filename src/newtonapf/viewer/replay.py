@@ -1,6 +1,7 @@
 """Replay: a ``plan`` or ``simulate`` CSV scrubbed with a slider, played in real time.
 
-A ``simulate`` CSV (``t,q1..qN``) plays in its own time; a ``plan`` CSV
+A ``simulate`` CSV (``t,q1..qN``) and a timed ``plan`` CSV
+(``t,q1..qN,qd1..qdN,qdd1..qddN``) play in their own time; a ``plan --timing none`` CSV
 (``iteration,q1..qN``, or bare ``q1..qN``) has no time and plays at ``fps`` rows per
 second.
 """
@@ -62,13 +63,18 @@ def read_trajectory(path: str | os.PathLike[str], nq: int) -> Trajectory:
         raise InputError(key, f"{path}: empty file")
     head = [h.strip() for h in rows[0]]
     joints = [f"q{i + 1}" for i in range(nq)]
+    derivatives = [f"{p}{i + 1}" for p in ("qd", "qdd") for i in range(nq)]
+    first = 1
     if head[1:] == joints and head[0] in ("t", "iteration"):
         timed, body = head[0] == "t", rows[1:]
+    elif head == ["t", *joints, *derivatives]:  # a timed plan: its positions
+        timed, body = True, rows[1:]
     elif head == joints:
-        timed, body = False, rows[1:]
+        timed, body, first = False, rows[1:], 0
     else:
         raise InputError(
-            key, f"{path}: header must be t,q1..q{nq} (simulate) or iteration,q1..q{nq} (plan), "
+            key, f"{path}: header must be t,q1..q{nq} (simulate), t,q1..q{nq},qd1..,qdd1.. "
+            f"(plan) or iteration,q1..q{nq} (plan --timing none), "
             f"got {','.join(head[:4])}{'...' if len(head) > 4 else ''}",
         )
     try:
@@ -80,7 +86,7 @@ def read_trajectory(path: str | os.PathLike[str], nq: int) -> Trajectory:
         raise InputError(key, f"{path}: needs at least one row of {width} numbers")
     if not np.all(np.isfinite(data)):
         raise InputError(key, f"{path}: every value must be a finite number")
-    q = data[:, -nq:]
+    q = data[:, first : first + nq]
     t = data[:, 0] if timed else None
     if t is not None and np.any(np.diff(t) < 0):
         raise InputError(key, f"{path}: times must not decrease")
