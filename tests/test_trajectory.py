@@ -213,6 +213,7 @@ def test_no_motion_is_one_sample_at_rest(test2) -> None:
 
 @pytest.mark.parametrize(("kwargs", "field"), [
     ({"dt": 0.0}, "dt"), ({"dt": math.nan}, "dt"), ({"tolerance": -1e-3}, "tolerance"),
+    ({"tolerance": 0.0}, "tolerance"),
 ])
 def test_bad_arguments_name_the_argument(test2, kwargs, field) -> None:
     scene, result = test2

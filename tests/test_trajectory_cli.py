@@ -135,7 +135,15 @@ def test_time_from_start_splits_into_whole_seconds_and_nanoseconds(t, sec, nanos
     (["--format", "joint_trajectory"], ["--format joint_trajectory", "needs --out"]),
     (["--timing", "none", "--format", "joint_trajectory", "--out", "x.json"],
      ["--format joint_trajectory", "--timing none"]),
-], ids=["timing", "format", "timing-without-out", "format-without-out", "json-untimed"])
+    (["--path-tolerance", "0.01"], ["--path-tolerance 0.01", "needs --out"]),
+    (["--path-tolerance", "0", "--out", "x.csv"], ["--path-tolerance", "> 0", "got 0.0"]),
+    (["--path-tolerance", "nan", "--out", "x.csv"], ["--path-tolerance", "> 0", "got nan"]),
+    (["--path-tolerance", "wide", "--out", "x.csv"], ["--path-tolerance", "invalid float"]),
+    (["--path-tolerance", "0.01", "--timing", "none", "--out", "x.csv"],
+     ["--path-tolerance", "--timing none"]),
+], ids=["timing", "format", "timing-without-out", "format-without-out", "json-untimed",
+        "tolerance-without-out", "tolerance-zero", "tolerance-nan", "tolerance-word",
+        "tolerance-untimed"])
 def test_bad_trajectory_flags_are_one_line_errors(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
     args: list[str], texts: list[str],
@@ -155,3 +163,20 @@ def test_the_viewer_replays_a_timed_plan_in_its_own_time(tmp_path: Path) -> None
     np.testing.assert_array_equal(replay.q, rows[:, 1:16])
     np.testing.assert_array_equal(replay.t, rows[:, 0])
     np.testing.assert_array_equal(replay.times(30.0), rows[:, 0])
+
+
+def test_a_wider_path_tolerance_rounds_wider_and_is_faster(tmp_path: Path) -> None:
+    path = scene_file(tmp_path, "paper_test2", "rate = 100\n")
+    outs = {}
+    for tol in ("0.001", "0.02"):
+        outs[tol] = tmp_path / f"{tol}.csv"
+        assert main(["plan", str(path), "--out", str(outs[tol]), "--path-tolerance", tol,
+                     "--quiet"]) == 0
+    bare = tmp_path / "bare.csv"
+    assert main(["plan", str(path), "--out", str(bare), "--timing", "none", "--quiet"]) == 0
+    iterates = read_csv(bare)[1][:, 1:]
+    near, wide = (read_csv(outs[t])[1] for t in ("0.001", "0.02"))
+    assert polyline_distance(near[:, 1:16], iterates).max() <= 0.001 + 1e-12
+    d = polyline_distance(wide[:, 1:16], iterates).max()
+    assert 0.001 < d <= 0.02 + 1e-12
+    assert wide[-1, 0] < near[-1, 0]

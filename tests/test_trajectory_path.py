@@ -137,3 +137,21 @@ def test_gridpoints_include_every_break_and_a_twin_before_it() -> None:
         # The interval that ends at the break is tiny: the rest of the piece is held to
         # the piece's own curvature (toppra reads a break's curvature from the next one).
         assert 0 < grid[k] - grid[k - 1] < 1e-4
+
+
+@pytest.mark.parametrize(("offset", "kept"), [(0.4, 2), (0.6, 3)])
+def test_half_the_tolerance_goes_to_simplify(offset, kept) -> None:
+    tol = 1e-2
+    q = np.array([[0.0, 0.0], [1.0, offset * tol], [2.0, 0.0]])
+    path = blended_path(q, tol)
+    assert path is not None and path.vertices.shape[0] == kept
+
+
+def test_half_the_tolerance_goes_to_the_blends() -> None:
+    tol = 1e-2
+    q = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    path = blended_path(q, tol)
+    # A right-angle blend within tol / 2 comes d sin(90 deg) / 4 = (tol / 2) / sqrt(2)
+    # from its two segments, at its midpoint.
+    x = path(np.linspace(0.0, path.length, 20001))
+    assert polyline_distance(x, q).max() == pytest.approx(0.5 * tol / np.sqrt(2), rel=1e-6)

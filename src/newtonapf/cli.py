@@ -37,6 +37,7 @@ from newtonapf.solver.policies import METHODS, POLICIES
 from newtonapf.solver.run import SolverSettings, default_damping
 from newtonapf.summary import summarize, write_trajectory_csv
 from newtonapf.trajectory.formats import FORMATS
+from newtonapf.trajectory.retime import PATH_TOLERANCE
 
 PROG = "newtonapf"
 
@@ -100,6 +101,9 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--format", choices=FORMATS,
                       help="--out as csv (default) or joint_trajectory (JSON with the fields "
                            "of ROS trajectory_msgs/JointTrajectory)")
+    plan.add_argument("--path-tolerance", type=float, metavar="RAD",
+                      help="largest distance of the timed --out from the verified path, in "
+                           f"joint space (default: {PATH_TOLERANCE:g} rad)")
     plan.add_argument("--json", type=Path, metavar="SUMMARY.json",
                       help="write the run summary as JSON")
     plan.add_argument("--plot", type=Path, metavar="DIR", help="write figures to DIR")
@@ -338,13 +342,20 @@ def _note(args: argparse.Namespace, text: str) -> None:
 
 
 def check_trajectory_flags(args: argparse.Namespace) -> None:
-    """Refuse, before solving, ``--timing`` and ``--format`` that cannot apply."""
-    for flag, value in (("--timing", args.timing), ("--format", args.format)):
-        if value is not None and args.out is None:
-            raise CommandError(f"{flag} {value}: needs --out")
-    if args.format == "joint_trajectory" and args.timing == "none":
-        raise CommandError("--format joint_trajectory: needs a timed trajectory, "
-                           "not --timing none (choose --timing toppra or --format csv)")
+    """Refuse, before solving, ``--timing``, ``--format`` and ``--path-tolerance`` misused."""
+    tol = args.path_tolerance
+    given = [(f, v) for f, v in (("--timing", args.timing), ("--format", args.format),
+                                 ("--path-tolerance", tol)) if v is not None]
+    if given and args.out is None:
+        raise CommandError(f"{given[0][0]} {given[0][1]}: needs --out")
+    if tol is not None and not (np.isfinite(tol) and tol > 0):
+        raise CommandError(f"--path-tolerance: must be a finite number > 0 [rad], got {tol}")
+    if args.timing == "none":
+        if args.format == "joint_trajectory":
+            raise CommandError("--format joint_trajectory: needs a timed trajectory, "
+                               "not --timing none (choose --timing toppra or --format csv)")
+        if tol is not None:
+            raise CommandError("--path-tolerance: needs a timed trajectory, not --timing none")
 
 
 def write_plan_trajectory(args: argparse.Namespace, scene: Any, result: Any) -> None:
@@ -354,7 +365,7 @@ def write_plan_trajectory(args: argparse.Namespace, scene: Any, result: Any) -> 
         return
     from newtonapf.trajectory import joint_names, scene_trajectory, write_trajectory
 
-    traj = scene_trajectory(scene, result.q)
+    traj = scene_trajectory(scene, result.q, args.path_tolerance or PATH_TOLERANCE)
     write_trajectory(args.out, traj, joint_names(scene.problem.robot), args.format or "csv")
     _note(args, f"{args.out}: {traj.t.size} samples every {traj.dt * 1e3:.4g} ms, "
                 f"{traj.duration:.4g} s, within {traj.deviation:.2g} rad of the verified path")

@@ -98,8 +98,9 @@ def time_parameterize(
             of them proven clear by the planner.
         limits: Joint velocity and acceleration limits.
         dt: Sample period [s], > 0.
-        tolerance: Largest distance to the verified path [rad], >= 0 (the first one
-            tried; see :data:`ATTEMPTS`).
+        tolerance: Largest distance to the verified path [rad], > 0 (the first one
+            tried; see :data:`ATTEMPTS`). Larger is faster: the corners are rounded
+            wider (docs/trajectories.md has figures).
 
     Raises:
         InputError: On a ``dt`` or ``tolerance`` out of range, or iterates that do not
@@ -109,8 +110,8 @@ def time_parameterize(
     """
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
         raise InputError("dt", f"must be a finite number > 0 [s], got {dt}")
-    if not (isinstance(tolerance, (int, float)) and math.isfinite(tolerance) and tolerance >= 0):
-        raise InputError("tolerance", f"must be a finite number >= 0 [rad], got {tolerance}")
+    if not (isinstance(tolerance, (int, float)) and math.isfinite(tolerance) and tolerance > 0):
+        raise InputError("tolerance", f"must be a finite number > 0 [rad], got {tolerance}")
     q = np.asarray(q, dtype=float)
     if q.ndim != 2 or q.shape[0] < 1 or q.shape[1] != problem.nq:
         raise InputError("q", f"must be (K, {problem.nq}) iterates, got shape {q.shape}")
