@@ -123,6 +123,10 @@ def test_a_blend_turns_from_one_direction_to_the_other() -> None:
 def test_no_motion_gives_no_path() -> None:
     q = np.tile([0.3, -0.2], (5, 1))
     assert blended_path(q, 1e-3) is None
+    # Out and back to the start within the tolerance: still no motion.
+    there_and_back = np.array([[0.3, -0.2], [0.3004, -0.2], [0.3, -0.2]])
+    assert blended_path(there_and_back, 1e-3) is None
+    assert blended_path(there_and_back, 1e-4) is not None
 
 
 def test_gridpoints_include_every_break_and_a_twin_before_it() -> None:

@@ -31,10 +31,10 @@ from newtonapf.errors import NewtonAPFError
 from newtonapf.interrupts import is_interrupt
 from newtonapf.problem import Problem
 from newtonapf.progress import TerminalProgress, wants_progress
-from newtonapf.scene import load_scene
+from newtonapf.scene import Scene, load_scene
 from newtonapf.solver import newton_step, solve
 from newtonapf.solver.policies import METHODS, POLICIES
-from newtonapf.solver.run import SolverSettings, default_damping
+from newtonapf.solver.run import PlanResult, SolverSettings, default_damping
 from newtonapf.summary import summarize, write_trajectory_csv
 from newtonapf.trajectory.formats import FORMATS
 from newtonapf.trajectory.retime import PATH_TOLERANCE
@@ -358,7 +358,7 @@ def check_trajectory_flags(args: argparse.Namespace) -> None:
             raise CommandError("--path-tolerance: needs a timed trajectory, not --timing none")
 
 
-def write_plan_trajectory(args: argparse.Namespace, scene: Any, result: Any) -> None:
+def write_plan_trajectory(args: argparse.Namespace, scene: Scene, result: PlanResult) -> None:
     """Write ``--out``: the iterates (``--timing none``) or the timed trajectory."""
     if args.timing == "none":
         write_trajectory_csv(args.out, result)

@@ -243,10 +243,12 @@ def blended_path(q: np.ndarray, tolerance: float) -> BlendedPath | None:
         tolerance: Joint distance [rad], >= 0.
 
     Returns:
-        The path, or None when the iterates do not move (one distinct point).
+        The path, or None when the iterates do not move (one distinct point, or a loop
+        back to the start within the tolerance).
     """
     v = distinct(q)
     if v.shape[0] < 2:
         return None
-    kept = v[simplify(v, 0.5 * tolerance)]
-    return BlendedPath(kept, 0.5 * tolerance)
+    # A path that comes back to its start within the tolerance is simplified to a point.
+    kept = distinct(v[simplify(v, 0.5 * tolerance)])
+    return BlendedPath(kept, 0.5 * tolerance) if kept.shape[0] >= 2 else None
