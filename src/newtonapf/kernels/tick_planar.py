@@ -346,19 +346,31 @@ def tick(q, chain, base, cum, obst, pairs, fkind, fpar, flim, sc, vel, forecast,
 
     Args:
         q: (nq,) measured configuration [rad].
-        chain, base, cum, obst, pairs, fkind, fpar, flim, sc: the problem's packed arrays
-            (:mod:`newtonapf.kernels.planar`).
+        chain: (4, N) the chain's packed lengths, radii and limits.
+        base: (2,) joint 1 [m].
+        cum: (N + 1,) cumulative link length [m].
+        obst: (M, 3) circles [m].
+        pairs: (P, 2) self pairs.
+        fkind: (F,) field kinds.
+        fpar: (F, 4) packed barriers.
+        flim: (F, 2, N) joint-limit fields' limits [rad].
+        sc: The problem's scalars (:mod:`newtonapf.kernels.planar`).
         vel: (M, 2) obstacle velocities [m/s].
-        forecast: (M, K, 2) known future reference points over the horizon; used for the
-            obstacles with ``has_forecast`` (M,) set.
+        forecast: (M, K, 2) known future reference points over the horizon [m].
+        has_forecast: (M,) which obstacles' forecast is used.
         cfg: (:data:`~newtonapf.kernels.tick_common.CFG_SIZE`,) the controller's settings.
-        vmax, amax, jmax: (nq,) joint limits [rad/s, rad/s^2, rad/s^3].
-        room_lo, room_hi: (nq,) where the track must stay [rad]; ``has_room`` whether the
-            robot has joint limits.
-        reach_tab: (nq, L) configuration-free reach table; rel_tab: (nq, P) self pairs'.
+        vmax: (nq,) joint speed limits [rad/s].
+        amax: (nq,) joint acceleration limits [rad/s^2].
+        jmax: (nq,) joint jerk limits [rad/s^3].
+        room_lo: (nq,) lowest position a track may reach [rad].
+        room_hi: (nq,) highest position a track may reach [rad].
+        has_room: Whether the robot has joint limits.
+        reach_tab: (nq, L) configuration-free reach table.
+        rel_tab: (nq, P) self pairs' relative reach table.
         cmd: (3, nq) the command state (q, qd, qdd), advanced in place.
         mem: (nq + 2,) the direction's memory, updated.
-        lam: (cap,) the filter's multipliers; nlam: (1,) int64 how many.
+        lam: (cap,) the filter's multipliers.
+        nlam: (1,) int64, how many multipliers ``lam`` holds.
         target: (nq,) filled with the target velocity the generator tracked [rad/s].
         info: (6,) filled with kind, cuts, checks, infeasible, hard rows, soft rows.
 
