@@ -269,10 +269,11 @@ def test_paper_steps_clipped_by_a_joint_limit_are_no_longer_than_alpha():
 # --------------------------------------------------------------------------------------
 
 
-def paper_c1(rho: np.ndarray, rho0: float, rho1: float, k: float) -> np.ndarray:
-    """Eq. 6 plus its C1 term, written out again: 0 beyond rho1."""
+def paper_c2(rho: np.ndarray, rho0: float, rho1: float, k: float) -> np.ndarray:
+    """Eq. 6 plus its C1 and C2 terms, written out again: 0 beyond rho1."""
     c = 1.0 / (rho1 - rho0)
-    u = k * (1.0 / (rho - rho0) - c) + k * c * c * (rho - rho1)
+    y = rho - rho1
+    u = k * (1.0 / (rho - rho0) - c) + k * c * c * y - k * c**3 * y * y
     return np.where(rho < rho1, u, 0.0)
 
 
@@ -292,14 +293,14 @@ def scene_potential(q: np.ndarray, cfg: dict) -> float:
     for ob in cfg["obstacles"]:
         c = np.asarray(ob["center"], dtype=float)
         rho = point_segment_distance(joints[:-1], joints[1:], c[None]) - ob["radius"]
-        u += float(paper_c1(rho, field["rho0"], field["rho1"], field["k_rep"]).sum())
+        u += float(paper_c2(rho, field["rho0"], field["rho1"], field["k_rep"]).sum())
     return u
 
 
 def test_first_paper_newton_step_uses_an_independent_gradient():
     scene = load_scene(SCENES / "paper_test2.toml")
     cfg = scene.config
-    assert cfg["field"]["repulsion"] == "paper_c1"
+    assert cfg["field"]["repulsion"] == "paper_c2"
     problem, q0 = scene.problem, scene.q0
     u = lambda q: scene_potential(q, cfg)  # noqa: E731
     ev0 = problem.evaluate(q0)

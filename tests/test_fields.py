@@ -14,7 +14,7 @@ from newtonapf.errors import InputError, UnknownNameError
 from newtonapf.fields import Barrier, JointLimitRepulsion, PositionAttraction
 from newtonapf.kinematics import PlanarChain
 
-PROFILES = ("paper", "paper_c1", "khatib")
+PROFILES = ("paper", "paper_c1", "khatib", "paper_c2")
 R0, R1, K = 0.03, 0.2, 0.7
 
 
@@ -26,6 +26,8 @@ def closed_form(profile: str, rho: np.ndarray) -> np.ndarray:
         return K * (1 / x - c)
     if profile == "paper_c1":
         return K * (1 / x - c) + K * c * c * (rho - R1)
+    if profile == "paper_c2":
+        return K * (1 / x - c) + K * c * c * (rho - R1) - K * c**3 * (rho - R1) ** 2
     return 0.5 * K * (1 / x - c) ** 2
 
 
@@ -65,7 +67,7 @@ def test_profile_is_zero_at_and_beyond_rho1(profile):
     assert abs(float(b.value(np.array([R1 - 1e-10]))[0])) < 1e-6
 
 
-@pytest.mark.parametrize("profile", ("paper_c1", "khatib"))
+@pytest.mark.parametrize("profile", ("paper_c1", "khatib", "paper_c2"))
 def test_c1_profiles_have_matching_one_sided_slopes_at_rho1(profile):
     b = Barrier(R0, R1, K, profile)
     for eps in (1e-4, 1e-6, 1e-8):
@@ -77,6 +79,24 @@ def test_c1_profiles_have_matching_one_sided_slopes_at_rho1(profile):
     right_fd = float((b.value(np.array([R1 + h])) - b.value(np.array([R1])))[0]) / h
     assert right_fd == 0.0
     assert abs(left_fd - right_fd) < 1e-4 * K / (R1 - R0) ** 2
+
+
+def test_only_the_c2_profile_has_no_curvature_jump_at_rho1():
+    # paper_c2's second derivative tends to 0 (its value outside) at rho1, linearly; the
+    # C1 profiles' tends to 2 k c^3 (paper_c1) or k c^4 (khatib): a jump in H there.
+    c = 1.0 / (R1 - R0)
+    for eps in (1e-4, 1e-6):
+        d2 = float(Barrier(R0, R1, K, "paper_c2").derivatives(np.array([R1 - eps]))[2][0])
+        assert 0.0 < d2 < 10 * K * c**4 * eps
+    d2_c1 = float(Barrier(R0, R1, K, "paper_c1").derivatives(np.array([R1 - 1e-9]))[2][0])
+    np.testing.assert_allclose(d2_c1, 2 * K * c**3, rtol=1e-6)
+
+
+def test_paper_c2_is_positive_decreasing_and_convex_inside_its_band(rng):
+    b = Barrier(R0, R1, K, "paper_c2")
+    rho = np.sort(rng.uniform(R0 + 1e-5, R1 - 1e-9, 500))
+    u, du, d2u = b.derivatives(rho)
+    assert np.all(u > 0) and np.all(du < 0) and np.all(d2u > 0)
 
 
 def test_paper_profile_slope_jumps_by_documented_amount_at_rho1():
@@ -202,7 +222,7 @@ def _check_distance_terms(terms, contacts, barrier, what):
 
         gap = contacts.rho[m] - barrier.rho0
         grad_fd = central_fd(u, x0, h=1e-6 * gap)
-        hess_fd = fd_hessian(u, x0, h=1e-3 * gap)
+        hess_fd = fd_hessian(u, x0, h=3e-4 * gap)
         assert_close(terms.grad[m], grad_fd, rtol=1e-6, what=f"{what} grad, pair {m}")
         assert_close(terms.hess[m], hess_fd, rtol=2e-5, what=f"{what} hess, pair {m}")
 

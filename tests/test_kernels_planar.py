@@ -30,7 +30,7 @@ from newtonapf.solver.newton import newton_step
 from newtonapf.solver.run import default_damping
 from newtonapf.solver.safety import step_is_safe
 
-PROFILES = ("paper", "paper_c1", "khatib")
+PROFILES = ("paper", "paper_c1", "khatib", "paper_c2")
 
 
 def rebuild(problem: Problem, monkeypatch, backend: str) -> Problem:

@@ -27,7 +27,7 @@ from newtonapf.solver import SolverSettings, solve
 from newtonapf.solver.safety import step_is_safe
 from test_kernels_planar import rebuild
 
-PROFILES = ("paper", "paper_c1", "khatib")
+PROFILES = ("paper", "paper_c1", "khatib", "paper_c2")
 
 
 @pytest.fixture(scope="module")

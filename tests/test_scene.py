@@ -181,7 +181,7 @@ BAD_CASES = [
     Bad("step", ("solver", "step"), "big", "solver.step", ("safeguarded", "paper"),
         UnknownNameError),
     Bad("repulsion", ("field", "repulsion"), "coulomb", "field.repulsion",
-        ("paper", "paper_c1", "khatib"), UnknownNameError),
+        ("paper", "paper_c1", "khatib", "paper_c2"), UnknownNameError),
     Bad("hessian", ("field", "hessian"), "exact", "field.hessian", ("paper", "full"),
         UnknownNameError),
 ]
@@ -315,7 +315,7 @@ def test_minimal_scene_fills_every_default() -> None:
     assert c["obstacles"] == []
     f = c["field"]
     assert (f["rho0"], f["rho1"], f["k_att"]) == (0.03, 0.13, 1.0)
-    assert f["repulsion"] == "paper_c1" and f["hessian"] == "paper"
+    assert f["repulsion"] == "paper_c2" and f["hessian"] == "paper"
     assert f["k_rep"] == default_k_rep(1.0, 0.03, 0.13)
     assert f["self_collision"] == {
         "enabled": True, "rho0": 0.01, "rho1": 0.05, "k": default_k_rep(1.0, 0.01, 0.05)

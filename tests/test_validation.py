@@ -73,7 +73,7 @@ def test_keyed_keeps_subclass_data() -> None:
     with pytest.raises(UnknownNameError) as info, keyed({"field": "field.self_collision"}):
         Barrier(0.01, 0.05, 1.0, profile="cubic")
     assert info.value.field == "field.self_collision.repulsion"
-    assert info.value.choices == ["khatib", "paper", "paper_c1"]
+    assert info.value.choices == ["khatib", "paper", "paper_c1", "paper_c2"]
     assert "cubic" in str(info.value)
     with pytest.raises(CollisionAtStartError) as info2, keyed({"robot": "r"}):
         raise CollisionAtStartError("robot.q0", "in collision", -0.5)

@@ -417,14 +417,29 @@ def _print_simulation(name: str, s: dict[str, Any]) -> None:
     def fmt(v: float | None, unit: str, scale: float = 1.0) -> str:
         return "n/a" if v is None else f"{v * scale:.4g} {unit}"
 
-    state = "reached the goal" if s["converged"] else "did not reach the goal"
+    if s["converged"]:
+        state = "ended at the goal"
+    elif s.get("time_to_goal") is not None:
+        state = "reached the goal but did not end there"
+    else:
+        state = "did not reach the goal"
     print(f"{name}: {state} ({s['reason']}) after {s['ticks']} ticks at {s['rate']:g} Hz")
     print(f"  time to goal    {fmt(s['time_to_goal'], 's')}")
     print(f"  final error     {fmt(s['final_error'], 'm')}")
     if s.get("final_orientation_error") is not None:
         print(f"  orientation     {fmt(s['final_orientation_error'], 'rad')}")
+    print(f"  time at goal    {fmt(s['time_at_goal'], 's')}")
     print(f"  min clearance   {fmt(s['min_clearance'], 'm')}")
-    print(f"  violations      {s['violations']}, recoveries {s['recoveries']}")
+    print(f"  violations      {s['violations']}, recoveries {s['recoveries']}, safe stops "
+          f"{s['safe_stops']}, evasions {s['evasions']}, infeasible ticks "
+          f"{s['infeasible_ticks']}")
+    lim = s["limits"]
+    over = sum(a > b * 1.01 for key, peak in (("acceleration", "peak_joint_acceleration"),
+                                               ("jerk", "peak_joint_jerk"))
+               for a, b in zip(s[peak], lim[key], strict=True))
+    print(f"  peak accel      {max(s['peak_joint_acceleration'], default=0.0):.4g} rad/s^2, "
+          f"peak jerk {max(s['peak_joint_jerk'], default=0.0):.4g} rad/s^3, joints over a "
+          f"limit {over}, most reversals {max(s['velocity_reversals'], default=0)}")
     lat = s["latency_us"]
     print(f"  latency         p50 {fmt(lat['p50'], 'us')}, p99 {fmt(lat['p99'], 'us')}, "
           f"deadline misses {s['deadline_misses']}")
