@@ -240,7 +240,7 @@ def test_unsupported_spatial_problems_fall_back(robots):
     box = Boxes([[2.0, 2.0, 2.0]], [[0.1, 0.1, 0.1]])
     boxed = Problem(robot, World(robot, [*p.world.obstacles, box]), p.attraction,
                     p.fields[1:], p.rho0, p.self_rho0)
-    assert boxed._kernel is None
+    assert boxed._kernel is not None  # boxes are compiled now (tests/test_kernels_convex.py)
     full = Problem(robot, p.world, p.attraction, p.fields[1:], p.rho0, p.self_rho0,
                    full_hessian=True, goal_fields=(OrientationAttraction(np.eye(3)),))
     assert full._kernel is None

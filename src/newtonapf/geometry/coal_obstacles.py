@@ -197,6 +197,10 @@ class _CoalConvexSet(ObstacleSet):
         for tf, t in zip(self._tf, self._t, strict=True):
             tf.setTranslation(t)
 
+    def bounding_spheres(self) -> tuple[np.ndarray, np.ndarray]:
+        """(M, 3) world centres [m] and (M,) radii [m] of the broad phase's spheres."""
+        return np.array(self._bs_center), np.array(self._bs_radius)
+
     def _pad_planes(self, planes: list[tuple[np.ndarray, np.ndarray]]) -> None:
         f = max((p[0].shape[0] for p in planes), default=0)
         self._pn = np.zeros((len(planes), f, 3))
@@ -359,6 +363,9 @@ class Meshes(_CoalConvexSet):
     def _setup(self) -> None:
         loader = coal.MeshLoader()
         shapes, centers, radii, planes = [], [], [], []
+        self.hulls: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        """Per mesh, its hull in the mesh's frame: vertices (V, 3) [m], unit outward facet
+        normals (F, 3) and offsets (F,) [m] (``n . x <= offset`` inside), triangles (T, 3)."""
         for path in self.files:
             if not os.path.isfile(path):
                 raise InputError(self.field, f"mesh file not found: {path}")
@@ -379,6 +386,9 @@ class Meshes(_CoalConvexSet):
             radii.append(float(np.linalg.norm(pts - c, axis=1).max()))
             # coal keeps facet planes as n . x + offset = 0 with n outward.
             planes.append((np.asarray(hull.normals(), float), -np.asarray(hull.offsets(), float)))
+            tris = np.array([[hull.polygons(i)[k] for k in range(3)]
+                             for i in range(hull.num_polygons)], dtype=np.int64).reshape(-1, 3)
+            self.hulls.append((pts, *planes[-1], tris))
         self._shapes = shapes
         self._R, self._t = self.rotations, self.positions
         self._tf = [coal.Transform3s(r, t) for r, t in zip(self._R, self._t, strict=True)]

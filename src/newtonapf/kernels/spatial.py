@@ -15,9 +15,9 @@ Flat view of the problem (:class:`newtonapf.kernels.spatial_problem.SpatialKerne
   ``capj`` (L,): the joint carrying it (-1 for the fixed base);
 - ``eep`` (12,): the goal frame's placement in its joint;
 - ``lim`` (2, nq): joint limits [rad];
-- ``obst`` (M, 9): per obstacle its kind (:data:`SPHERE`, :data:`CAPSULE`,
-  :data:`HALFSPACE`) and parameters: centre and radius; axis ends and radius; unit
-  normal and offset;
+- ``obst`` (M, W) and ``hull`` (K, 4): the obstacles (spheres, capsules, half-spaces,
+  boxes, convex meshes) as :mod:`newtonapf.kernels.layout` packs them, measured by
+  :mod:`newtonapf.kernels.obstacles`;
 - ``pairs``, ``fkind``, ``fpar``, ``flim``: as in :mod:`newtonapf.kernels.planar`;
 - ``sc`` (24,): see the ``SC_*`` indices (``k_ori = 0``: no orientation goal);
 - ``reach`` (nq, L), ``after`` (nq, nq), ``support`` (nq, L): the robot's motion-bound
@@ -30,7 +30,8 @@ import numpy as np
 from numba import njit
 
 from newtonapf.kernels import barrier as kb
-from newtonapf.kernels.geometry import project_point, segment_segment
+from newtonapf.kernels.geometry import segment_segment
+from newtonapf.kernels.obstacles import obstacle_distance, obstacle_rho
 from newtonapf.kernels.planar import LIMITS, OBSTACLE, SELF, joint_fraction
 from newtonapf.kernels.suffix import (
     spatial_angular_hessian,
@@ -38,7 +39,6 @@ from newtonapf.kernels.suffix import (
     spatial_points_hessian,
 )
 
-SPHERE, CAPSULE, HALFSPACE = 0, 1, 2
 (SC_K_ATT, SC_GX, SC_GY, SC_GZ, SC_RHO0, SC_SELF_RHO0, SC_REACH, SC_SELF_REACH,
  SC_HAS_LIMITS, SC_JOINT_RHO0, SC_JOINT_POLE, SC_EE_JOINT, SC_EE_MOVED, SC_K_ORI) = range(14)
 SC_R_GOAL = 14
@@ -46,10 +46,6 @@ SC_R_GOAL = 14
 SC_AFTER_SERIAL = 23
 """``sc[23] > 0``: ``after[k, m] = 1`` exactly for ``m > k`` (a serial chain), so the
 motion bound's growth terms are suffix sums, O(nq L) instead of O(nq^2 L)."""
-
-_TINY_CAPSULE = 1e-300
-"""Floor of a capsule obstacle's axis distance in its normal (as the reference)."""
-
 
 @njit(cache=True, nogil=True)
 def forward(q, jp, jax, caps, capj, eep, rot, org, axes, seg_a, seg_b, ee):
@@ -137,61 +133,24 @@ def forward(q, jp, jax, caps, capj, eep, rot, org, axes, seg_a, seg_b, ee):
 
 
 @njit(cache=True, nogil=True)
-def _obstacle_distance(obst, o, ax, ay, az, bx, by, bz, r_link):
-    """(rho, px, py, pz, nx, ny, nz, kappa) of one capsule/obstacle pair.
-
-    The control point p on the link's axis, the unit normal n from the obstacle towards
-    it and the distance's curvature kappa, as the reference obstacle kinds define them.
-    """
-    kind = int(obst[o, 0])
-    if kind == SPHERE:
-        cx, cy, cz = obst[o, 1], obst[o, 2], obst[o, 3]
-        t = project_point(ax, ay, az, bx, by, bz, cx, cy, cz)
-        px = ax + t * (bx - ax)
-        py = ay + t * (by - ay)
-        pz = az + t * (bz - az)
-        dx, dy, dz = px - cx, py - cy, pz - cz
-        s = np.sqrt(dx * dx + dy * dy + dz * dz)
-        safe = max(s, 1e-300)
-        return (s - r_link - obst[o, 4], px, py, pz, dx / safe, dy / safe, dz / safe,
-                1.0 / safe)
-    if kind == CAPSULE:
-        s_, t_ = segment_segment(ax, ay, az, bx, by, bz, obst[o, 1], obst[o, 2], obst[o, 3],
-                                 obst[o, 4], obst[o, 5], obst[o, 6])
-        px = ax + s_ * (bx - ax)
-        py = ay + s_ * (by - ay)
-        pz = az + s_ * (bz - az)
-        qx = obst[o, 1] + t_ * (obst[o, 4] - obst[o, 1])
-        qy = obst[o, 2] + t_ * (obst[o, 5] - obst[o, 2])
-        qz = obst[o, 3] + t_ * (obst[o, 6] - obst[o, 3])
-        dx, dy, dz = px - qx, py - qy, pz - qz
-        s = np.sqrt(dx * dx + dy * dy + dz * dz)
-        safe = max(s, _TINY_CAPSULE)
-        return (s - r_link - obst[o, 7], px, py, pz, dx / safe, dy / safe, dz / safe,
-                1.0 / safe)
-    nx, ny, nz, d = obst[o, 1], obst[o, 2], obst[o, 3], obst[o, 4]
-    ha = (ax * nx + ay * ny + az * nz) - d
-    hb = (bx * nx + by * ny + bz * nz) - d
-    if hb < ha:
-        return hb - r_link, bx, by, bz, nx, ny, nz, 0.0
-    return ha - r_link, ax, ay, az, nx, ny, nz, 0.0
-
-
-@njit(cache=True, nogil=True)
-def clearances(q, seg_a, seg_b, caps, obst, pairs, lim, sc, orho, srho, margins) -> bool:
+def clearances(q, seg_a, seg_b, caps, obst, hull, pairs, lim, sc, orho, srho,
+               margins) -> bool:
     """Every distance at a configuration whose capsule axes are known; whether it is safe.
 
-    Fills ``orho`` (L, M) [m], ``srho`` (P,) [m] (exact within the self reach, else the
-    bounding-sphere lower bound) and ``margins`` (nq,) [rad] (with limits only).
+    Fills ``orho`` (L, M) [m] (boxes and meshes: exact within ``max(reach, margin)``,
+    else the bounding-sphere lower bound), ``srho`` (P,) [m] (exact within the self
+    reach, else the bounding-sphere lower bound) and ``margins`` (nq,) [rad] (with
+    limits only).
     """
     n_l = seg_a.shape[0]
     m = obst.shape[0]
     rho0 = sc[SC_RHO0]
+    reach_o = sc[SC_REACH]
     safe = True
     for i in range(n_l):
         for o in range(m):
-            r = _obstacle_distance(obst, o, seg_a[i, 0], seg_a[i, 1], seg_a[i, 2],
-                                   seg_b[i, 0], seg_b[i, 1], seg_b[i, 2], caps[i, 6])[0]
+            r = obstacle_rho(obst, hull, o, seg_a[i, 0], seg_a[i, 1], seg_a[i, 2],
+                             seg_b[i, 0], seg_b[i, 1], seg_b[i, 2], caps[i, 6], reach_o)
             orho[i, o] = r
             if not r - rho0 > 0.0:
                 safe = False
@@ -286,8 +245,8 @@ def orientation_error(ee, sc, e):
 
 
 @njit(cache=True, nogil=True)
-def evaluate(q, want_value, jp, jax, caps, capj, eep, lim, obst, pairs, fkind, fpar, flim,
-             sc):
+def evaluate(q, want_value, jp, jax, caps, capj, eep, lim, obst, hull, pairs, fkind, fpar,
+             flim, sc):
     """Everything :meth:`Problem.evaluate` returns, as fresh arrays.
 
     Returns:
@@ -316,7 +275,7 @@ def evaluate(q, want_value, jp, jax, caps, capj, eep, lim, obst, pairs, fkind, f
     orho = np.empty((n_l, m))
     srho = np.empty(pairs.shape[0])
     margins = np.empty(n if sc[SC_HAS_LIMITS] > 0.0 else 0)
-    safe = clearances(q, seg_a, seg_b, caps, obst, pairs, lim, sc, orho, srho, margins)
+    safe = clearances(q, seg_a, seg_b, caps, obst, hull, pairs, lim, sc, orho, srho, margins)
     clear_pairs = orho - sc[SC_RHO0]
     clear_self = srho - sc[SC_SELF_RHO0]
     # The state's public arrays: every joint's world pose (universe first) and the goal frame.
@@ -440,7 +399,7 @@ def count_terms(q, orho, srho, fkind, fpar, flim, sc):
 
 @njit(cache=True, nogil=True)
 def model(q, org, axes, seg_a, seg_b, ee, orho, srho, want_hessian, rows, drows, caps, capj,
-          obst, pairs, fkind, fpar, flim, sc):
+          obst, hull, pairs, fkind, fpar, flim, sc):
     """The gradient and H (suffix sums) at an evaluated configuration; B, D B into rows.
 
     ``rows``/``drows`` are zeros (K, nq) from the caller (K from :func:`evaluate`), or
@@ -514,8 +473,8 @@ def model(q, org, axes, seg_a, seg_b, ee, orho, srho, want_hessian, rows, drows,
                     rho = orho[i, o]
                     if not rho < b[2]:
                         continue
-                    _, px, py, pz, nx, ny, nz, kappa = _obstacle_distance(
-                        obst, o, seg_a[i, 0], seg_a[i, 1], seg_a[i, 2], seg_b[i, 0],
+                    _, px, py, pz, nx, ny, nz, kappa, _, _, _ = obstacle_distance(
+                        obst, hull, o, seg_a[i, 0], seg_a[i, 1], seg_a[i, 2], seg_b[i, 0],
                         seg_b[i, 1], seg_b[i, 2], caps[i, 6])
                     u, du, d2u = kb.derivatives(b, rho)
                     value += u
@@ -663,7 +622,7 @@ def _time_to_contact(links, self_clear, pairs, bound):
 
 @njit(cache=True, nogil=True)
 def step_check(q0, dq, max_evals, org0, axes0, seg_a0, seg_b0, links0, self0, jp, jax, caps,
-               capj, eep, lim, obst, pairs, sc, reach, after, support):
+               capj, eep, lim, obst, hull, pairs, sc, reach, after, support):
     """Conservative advancement of :func:`newtonapf.solver.safety.step_is_safe`.
 
     Returns:
@@ -708,7 +667,8 @@ def step_check(q0, dq, max_evals, org0, axes0, seg_a0, seg_b0, links0, self0, jp
         for k in range(n):
             q[k] = q0[k] + t * dq[k]
         forward(q, jp, jax, caps, capj, eep, rot, org, axes, seg_a, seg_b, ee)
-        safe = clearances(q, seg_a, seg_b, caps, obst, pairs, lim, sc, orho, srho, margins)
+        safe = clearances(q, seg_a, seg_b, caps, obst, hull, pairs, lim, sc, orho, srho,
+                          margins)
         evals += 1
         if not safe:
             return False, evals

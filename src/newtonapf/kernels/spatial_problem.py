@@ -1,4 +1,6 @@
-"""The compiled evaluator of a serial spatial robot among spheres, capsules and half-spaces.
+"""The compiled evaluator of a serial spatial robot among obstacles of the five kinds.
+
+Spheres, capsules, half-spaces, boxes and convex meshes.
 
 :class:`SpatialKernel` packs a :class:`~newtonapf.kinematics.pinocchio_robot.PinocchioRobot`
 problem once (joint placements and axes, capsules, obstacles, fields) and calls the
@@ -18,6 +20,7 @@ from newtonapf.fields.joint_limits import JointLimitRepulsion
 from newtonapf.fields.repulsion import ObstacleRepulsion
 from newtonapf.fields.self_collision import SelfCollisionRepulsion
 from newtonapf.kernels import spatial as ks
+from newtonapf.kernels.obstacle_pack import ObstaclePacker
 from newtonapf.kernels.planar_problem import _checked, _configuration, _refuse, pack_fields
 from newtonapf.kernels.pool import RowPool
 from newtonapf.kernels.views import KernelProximity, make_clearance, make_evaluation
@@ -125,7 +128,9 @@ class SpatialKernel:
         self.support = np.ascontiguousarray(robot._link_support, dtype=float)
         if np.array_equal(self.after, np.triu(np.ones((n, n)), 1)):
             self.sc[ks.SC_AFTER_SERIAL] = 1.0
-        self.obst = np.zeros((0, 9))
+        self._packer = ObstaclePacker(problem.world.obstacles)
+        self.hull = self._packer.hull
+        self.obst = self._packer.rows(problem.world.obstacles)
         self._version = None
         self._sync()
         self._pool = RowPool()
@@ -136,7 +141,7 @@ class SpatialKernel:
         if getattr(problem.robot, "dim", None) != 3:
             return False
         try:  # the spatial extra (pinocchio, coal) may not be installed
-            from newtonapf.geometry.coal_obstacles import Capsules, HalfSpaces
+            from newtonapf.geometry.coal_obstacles import Boxes, Capsules, HalfSpaces, Meshes
             from newtonapf.kinematics.pinocchio_robot import REVOLUTE, PinocchioRobot
         except ImportError:
             return False
@@ -165,7 +170,7 @@ class SpatialKernel:
                 return False
             if model.joints[j].shortname() not in REVOLUTE:
                 return False
-        kinds = (Spheres, Capsules, HalfSpaces)
+        kinds = (Spheres, Capsules, HalfSpaces, Boxes, Meshes)
         for g in problem.world.obstacles:
             if type(g) not in kinds:
                 return False
@@ -196,33 +201,15 @@ class SpatialKernel:
         self._sync_obstacles()
 
     def _sync_obstacles(self) -> None:
-        """Re-read the obstacles after :meth:`World.update` moved them (or at the start)."""
-        from newtonapf.geometry.coal_obstacles import Capsules
-        from newtonapf.geometry.obstacles import Spheres
+        """Re-read the obstacles after :meth:`World.update` moved them (or at the start).
 
+        Only the rows are rewritten (poses, bounding spheres); the hull table stays.
+        """
         world = self.problem.world
         version = getattr(world, "version", 0)
         if version == self._version:
             return
-        rows = []
-        for g in world.obstacles:
-            block = np.zeros((g.count, 9))
-            if type(g) is Spheres:
-                block[:, 0] = ks.SPHERE
-                block[:, 1:4] = g.centers
-                block[:, 4] = g.radii
-            elif type(g) is Capsules:
-                block[:, 0] = ks.CAPSULE
-                block[:, 1:4] = g.starts
-                block[:, 4:7] = g.ends
-                block[:, 7] = g.radii
-            else:
-                block[:, 0] = ks.HALFSPACE
-                block[:, 1:4] = g.normals
-                block[:, 4] = g.offsets
-            rows.append(block)
-        if rows:
-            self.obst = np.ascontiguousarray(np.concatenate(rows), dtype=float)
+        self.obst = self._packer.rows(world.obstacles)
         self._version = version
 
     def kernels(self) -> list:
@@ -244,7 +231,7 @@ class SpatialKernel:
         (t_world, org, axes, seg_a, seg_b, ee, p_ee, r_ee, orho, srho, cp, cs, cj, links,
          minimum, u, nrows) = ks.evaluate(
             q, value, self.jp, self.jax, self.caps, self.capj, self.eep, self.lim, self.obst,
-            self.pairs, self.fkind, self.fpar, self.flim, self.sc,
+            self.hull, self.pairs, self.fkind, self.fpar, self.flim, self.sc,
         )
         if nrows < 0:
             _refuse(self.problem, q)
@@ -268,7 +255,8 @@ class SpatialKernel:
         value, g, h, scale = ks.model(
             st.kernel_q, st.kernel_org, st.kernel_axes, st.kernel_seg_a, st.kernel_seg_b,
             st.kernel_ee, st.kernel_orho, st.kernel_srho, hessian, rows, drows, self.caps,
-            self.capj, self.obst, self.pairs, self.fkind, self.fpar, self.flim, self.sc,
+            self.capj, self.obst, self.hull, self.pairs, self.fkind, self.fpar, self.flim,
+            self.sc,
         )
         return Model(float(value), g, rows, drows, None, float(scale), h if hessian else None)
 
@@ -283,5 +271,5 @@ class SpatialKernel:
             st.kernel_axes, st.kernel_seg_a, st.kernel_seg_b,
             np.array(c.links, dtype=float), np.array(c.self_pairs, dtype=float),
             self.jp, self.jax, self.caps, self.capj, self.eep, self.lim, self.obst,
-            self.pairs, self.sc, self.reach, self.after, self.support,
+            self.hull, self.pairs, self.sc, self.reach, self.after, self.support,
         )
