@@ -18,7 +18,10 @@ every forbidden zone (``Problem.check_start`` passes). The fields are those of
   Newton iteration on one core;
 - panda (7 joints, 15 capsules) with 10 spheres;
 - a 50-link spatial chain (``kinematics.chain.spatial_chain``, 0.1 m links of radius
-  0.02 m, no joint limits) with 20 spheres.
+  0.02 m, no joint limits) with 20 spheres;
+- a box cell (issue 17): the iiwa14 over a table (a 1.2 x 1.2 x 0.04 m box whose top is
+  6 cm below the arm's lowest capsule) with 4 box fixtures (sides 6-20 cm, rotated about
+  z, their surfaces 4-12 cm from random link capsules and > rho0 + 1 cm from all).
 
 The first table is the issue's target table (issue 6) for spatial robots, both
 backends timed in the same run: the compiled path (numba, the default) and the NumPy
@@ -27,7 +30,11 @@ reference path (``NEWTONAPF_KERNELS=numpy``); ratio = reference / compiled:
 - iiwa14, 10 spheres, self-collision, limits: one Newton iteration;
 - ``plan scenes/iiwa_spheres.toml``: ``seconds_per_iteration`` of ``solve`` with the
   scene's settings (compilation excluded: it happens when the Problem is built);
-- 50-link spatial chain, 20 spheres: one Newton iteration.
+- 50-link spatial chain, 20 spheres: one Newton iteration;
+- ``plan scenes/iiwa_pose.toml`` (a wall half-space, a cabinet box and a pipe capsule;
+  a pose goal): ``seconds_per_iteration`` (issue 17's target: <= 150 us);
+- the box cell: one Newton iteration and one step check (issue 17 sets no target for
+  these; its controller-tick targets for the same cell are ``bench_controller.py``'s).
 
 Usage: ``python benchmarks/bench_spatial.py [--repeat 2000] [--profile]``. Prints
 markdown tables of medians with the machine and versions; ``--profile`` adds the top
@@ -73,6 +80,7 @@ from newtonapf.fields import (  # noqa: E402
     PositionAttraction,
     SelfCollisionRepulsion,
 )
+from newtonapf.geometry.coal_obstacles import Boxes  # noqa: E402
 from newtonapf.geometry.obstacles import Spheres  # noqa: E402
 from newtonapf.geometry.proximity import World  # noqa: E402
 from newtonapf.kinematics.chain import spatial_chain  # noqa: E402
@@ -147,6 +155,40 @@ def problem_for(robot: PinocchioRobot, q: np.ndarray, m: int, seed: int = 0) -> 
     return problem
 
 
+def box_cell(robot: PinocchioRobot, q: np.ndarray, seed: int = 0) -> Boxes:
+    """A table box under the arm at ``q`` and 4 seeded box fixtures near its links.
+
+    Args:
+        robot: The robot.
+        q: (nq,) configuration the boxes are placed around [rad].
+        seed: Random seed.
+    """
+    rng = np.random.default_rng(seed)
+    st = robot.state(q)
+    low = float(min(st.seg_a[:, 2].min(), st.seg_b[:, 2].min()) - robot.radii.max())
+    ee = st.p_world_ee
+    centers = [[ee[0], ee[1], low - 0.06 - 0.02]]
+    halves = [[0.6, 0.6, 0.02]]
+    rots = [np.eye(3)]
+    while len(centers) < 5:
+        i = rng.integers(robot.n_links)
+        base = st.seg_a[i] + rng.uniform() * (st.seg_b[i] - st.seg_a[i])
+        u = rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        h = rng.uniform(0.03, 0.1, 3)
+        angle = rng.uniform(-np.pi, np.pi)
+        rot = np.array([[np.cos(angle), -np.sin(angle), 0.0],
+                        [np.sin(angle), np.cos(angle), 0.0], [0.0, 0.0, 1.0]])
+        c = base + (robot.radii[i] + np.linalg.norm(h) + rng.uniform(0.04, 0.12)) * u
+        one = Boxes([c], [h], [rot], exact_margin=np.inf)
+        rho = one.distances(st.seg_a, st.seg_b, robot.radii)
+        if rho.min() > RHO0 + 0.01 and rho[i, 0] < RHO1:
+            centers.append(c)
+            halves.append(h)
+            rots.append(rot)
+    return Boxes(np.array(centers), np.array(halves), np.array(rots))
+
+
 def cases() -> dict[str, tuple[Problem, np.ndarray]]:
     """The benchmarked scenes by name: (problem, start configuration)."""
     iiwa = load_robot("iiwa14")
@@ -155,10 +197,16 @@ def cases() -> dict[str, tuple[Problem, np.ndarray]]:
     q_panda = np.array([0.2, -0.3, 0.1, -2.0, 0.1, 1.8, 0.6])
     chain = spatial_chain(50)
     q_chain = np.full(50, 0.06)
+    world = World(iiwa, [box_cell(iiwa, q_iiwa)])
+    goal = iiwa.state(q_iiwa).p_world_ee + np.array([0.2, 0.2, -0.1])
+    cell = Problem(iiwa, world, PositionAttraction(goal, K_ATT), fields_for(iiwa), rho0=RHO0,
+                   self_rho0=SELF_RHO0)
+    cell.check_start(q_iiwa)
     return {
         "iiwa14": (problem_for(iiwa, q_iiwa, 10), q_iiwa),
         "panda": (problem_for(panda, q_panda, 10), q_panda),
         "chain 50": (problem_for(chain, q_chain, 20), q_chain),
+        "iiwa14 box cell": (cell, q_iiwa),
     }
 
 
@@ -210,6 +258,9 @@ TARGETS = {
     "iiwa14, 10 spheres, self-collision, limits: one Newton iteration [us]": 40.0,
     "plan scenes/iiwa_spheres.toml: seconds_per_iteration [us]": 150.0,
     "50-link spatial chain, 20 spheres: one Newton iteration [us]": 150.0,
+    "plan scenes/iiwa_pose.toml (box, half-space, capsule): seconds_per_iteration [us]": 150.0,
+    "iiwa14 box cell (table + 4 boxes): one Newton iteration [us]": None,
+    "iiwa14 box cell (table + 4 boxes): step check [us]": None,
 }
 
 
@@ -225,12 +276,20 @@ def target_rows(scenes: dict, repeat: int):
         fast = time_iteration(with_backend(problem, "numba"), q, repeat)
         ref = time_iteration(with_backend(problem, "numpy"), q, repeat)
         yield key, fast["newton"], ref["newton"], f"{fast['rows']} H rows"
-    sc = load_scene(files("newtonapf") / "scenes" / "iiwa_spheres.toml")
-    row = []
-    for backend in ("numba", "numpy"):
-        t, r = seconds_per_iteration(with_backend(sc.problem, backend), sc.q0, sc.settings)
-        row.append(1e6 * t)
-    yield keys[1], row[0], row[1], f"{r.iterations} it, {r.reason}"
+    for key, name in ((keys[1], "iiwa_spheres"), (keys[3], "iiwa_pose")):
+        sc = load_scene(files("newtonapf") / "scenes" / f"{name}.toml")
+        row = []
+        for backend in ("numba", "numpy"):
+            t, r = seconds_per_iteration(with_backend(sc.problem, backend), sc.q0,
+                                         sc.settings)
+            row.append(1e6 * t)
+        yield key, row[0], row[1], f"{r.iterations} it, {r.reason}"
+    problem, q = scenes["iiwa14 box cell"]
+    fast = time_iteration(with_backend(problem, "numba"), q, repeat)
+    ref = time_iteration(with_backend(problem, "numpy"), q, repeat)
+    yield keys[4], fast["newton"], ref["newton"], (
+        f"{fast['obstacle']} box pairs within rho1, {fast['rows']} H rows")
+    yield keys[5], fast["check"], ref["check"], "a step of 2 cm motion bound"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -242,13 +301,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f"Machine: {machine()}, pinocchio {pin.__version__}, coal {coal.__version__}, "
           f"numba {numba_version()}")
     scenes = cases()
-    print("Issue 6 targets, both backends in this run (medians; ratio = NumPy reference / "
+    print("Issue 6 and 17 targets, both backends in this run (medians; ratio = NumPy reference / "
           "compiled):\n")
     print("| case | compiled | NumPy reference | ratio | target | |")
     print("|---|---|---|---|---|---|")
     for case, fast, ref, note in target_rows(scenes, args.repeat):
-        print(f"| {case} | {fast:.1f} | {ref:.1f} | {ref / fast:.1f}x | "
-              f"<= {TARGETS[case]:g} | {note} |")
+        target = "-" if TARGETS[case] is None else f"<= {TARGETS[case]:g}"
+        print(f"| {case} | {fast:.1f} | {ref:.1f} | {ref / fast:.1f}x | {target} | {note} |")
         sys.stdout.flush()
     print("\nDefault backend. Medians of one iteration [us]; ratio = Newton / gradient, "
           "same run. Active: obstacle + self pairs within rho1, joints within the limit band.\n")

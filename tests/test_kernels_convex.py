@@ -269,8 +269,9 @@ def test_swept_box_is_the_hull_of_its_16_corners(seed):
     rng = np.random.default_rng(seed)
     h, rot, c, _ = box_frame(rng)
     delta = rng.normal(0.0, 0.3, 3)
-    obst, hull = packed(Boxes([c], [h], [rot]))
-    obst = with_sweep(obst, 0, delta)
+    box = Boxes([c], [h], [rot])
+    packer = ObstaclePacker([box])
+    obst, hull = packer.rows([box], sweeps=delta[None]), packer.hull
     corners = c + np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) \
         * h @ rot.T
     pts = coal.StdVec_Vec3s()
@@ -581,3 +582,20 @@ def test_world_update_moves_boxes_and_meshes_in_the_kernel(convex_scenes, monkey
     after = fast.evaluate(q0)
     assert np.abs(after.clearance.pairs - before.clearance.pairs)[:, :-1].min() > 0.0
     compare_convex(fast, ref, q0)
+
+
+def test_iiwa_pose_scene_plans_alike_on_both_paths(monkeypatch):
+    """``plan scenes/iiwa_pose.toml`` (a wall, a cabinet box, a pipe; a pose goal)."""
+    from importlib.resources import files
+
+    from newtonapf.scene.load import load_scene
+    from newtonapf.solver import solve
+    from test_kernels_planar import twins
+
+    sc = load_scene(files("newtonapf") / "scenes" / "iiwa_pose.toml")
+    fast, ref = twins(sc.problem, monkeypatch)
+    assert compare_convex(fast, ref, sc.q0) > 3 * 3  # the wall, cabinet and pipe act
+    rf, rr = solve(fast, sc.q0, sc.settings), solve(ref, sc.q0, sc.settings)
+    assert rf.reason == rr.reason == "goal"
+    assert rf.iterations == rr.iterations
+    np.testing.assert_allclose(rf.q, rr.q, rtol=0, atol=1e-6)

@@ -39,74 +39,86 @@ def edge_directions(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
 
 
 class ObstaclePacker:
-    """The packed table of a list of obstacle groups.
+    """The packed table of a world's obstacle groups.
 
     Args:
         groups: The world's obstacle groups (kinds :class:`Spheres`, :class:`Capsules`,
-            :class:`HalfSpaces`, :class:`Boxes`, :class:`Meshes`).
+            :class:`HalfSpaces`, :class:`Boxes`, :class:`Meshes`); the same list, in the
+            same order, is given to :meth:`rows` afterwards.
 
     Attributes:
         hull: (K, 4) the hull table (at least one row).
     """
 
     def __init__(self, groups: Sequence[Any]) -> None:
-        from newtonapf.geometry.coal_obstacles import Meshes
-
-        rows: list[np.ndarray] = [np.zeros((1, 4))]
-        start = 1
-        self._hull_cols: dict[int, np.ndarray] = {}
-        for g in groups:
-            if type(g) is not Meshes:
-                continue
-            cols = np.zeros((g.count, 6))
-            for k, (pts, normals, offsets, tris) in enumerate(g.hulls):
-                edges = edge_directions(pts, tris)
-                blocks = (np.column_stack((pts, np.zeros(len(pts)))),
-                          np.column_stack((normals, offsets)),
-                          np.column_stack((edges, np.zeros(len(edges)))))
-                for b, block in enumerate(blocks):
-                    cols[k, 2 * b] = start
-                    cols[k, 2 * b + 1] = block.shape[0]
-                    rows.append(block)
-                    start += block.shape[0]
-            self._hull_cols[id(g)] = cols
-        self.hull = np.ascontiguousarray(np.concatenate(rows), dtype=float)
-
-    def rows(self, groups: Sequence[Any]) -> np.ndarray:
-        """(M, :data:`~newtonapf.kernels.layout.WIDTH`) the obstacles as they stand now."""
         from newtonapf.geometry.coal_obstacles import Boxes, Capsules, Meshes
         from newtonapf.geometry.obstacles import Spheres
 
+        rows: list[np.ndarray] = [np.zeros((1, 4))]
+        start = 1
         blocks = []
         for g in groups:
             block = np.zeros((g.count, lay.WIDTH))
             if type(g) is Spheres:
                 block[:, lay.KIND] = lay.SPHERE
-                block[:, lay.P:lay.P + 3] = g.centers
                 block[:, lay.R_SPHERE] = g.radii
             elif type(g) is Capsules:
                 block[:, lay.KIND] = lay.CAPSULE
-                block[:, lay.P:lay.P + 3] = g.starts
-                block[:, lay.Q:lay.Q + 3] = g.ends
                 block[:, lay.R_CAPSULE] = g.radii
-            elif type(g) is Boxes or type(g) is Meshes:
-                box = type(g) is Boxes
-                block[:, lay.KIND] = lay.BOX if box else lay.MESH
-                block[:, lay.P:lay.P + 3] = g.centers if box else g.positions
-                if box:
-                    block[:, lay.Q:lay.Q + 3] = g.half_extents
-                else:
-                    block[:, lay.VERTS:lay.NEDGES + 1] = self._hull_cols[id(g)]
-                block[:, lay.ROT:lay.ROT + 9] = np.asarray(g.rotations).reshape(-1, 9)
-                centres, radii = g.bounding_spheres()
-                block[:, lay.BSC:lay.BSC + 3] = centres
-                block[:, lay.BSR] = radii
-                block[:, lay.MARGIN] = g.exact_margin
-            else:
+            elif type(g) is Boxes:
+                block[:, lay.KIND] = lay.BOX
+                block[:, lay.Q:lay.Q + 3] = g.half_extents
+            elif type(g) is Meshes:
+                block[:, lay.KIND] = lay.MESH
+                for k, (pts, normals, offsets, tris) in enumerate(g.hulls):
+                    edges = edge_directions(pts, tris)
+                    parts = (np.column_stack((pts, np.zeros(len(pts)))),
+                             np.column_stack((normals, offsets)),
+                             np.column_stack((edges, np.zeros(len(edges)))))
+                    for b, part in enumerate(parts):
+                        block[k, lay.VERTS + 2 * b] = start
+                        block[k, lay.VERTS + 2 * b + 1] = part.shape[0]
+                        rows.append(part)
+                        start += part.shape[0]
+            else:  # a half-space cannot move: packed once
                 block[:, lay.KIND] = lay.HALFSPACE
                 block[:, lay.P:lay.P + 3] = g.normals
                 block[:, lay.OFFSET] = g.offsets
             blocks.append(block)
-        if not blocks:
-            return np.zeros((0, lay.WIDTH))
-        return np.ascontiguousarray(np.concatenate(blocks), dtype=float)
+        self.hull = np.ascontiguousarray(np.concatenate(rows), dtype=float)
+        self._template = (np.concatenate(blocks) if blocks else np.zeros((0, lay.WIDTH)))
+
+    def rows(self, groups: Sequence[Any], sweeps: np.ndarray | None = None) -> np.ndarray:
+        """(M, :data:`~newtonapf.kernels.layout.WIDTH`) the obstacles as they stand now.
+
+        A fresh array (an evaluation in another thread may still read the last one).
+
+        Args:
+            groups: The groups given to the constructor, in the same order.
+            sweeps: (M, 3) per obstacle the translation sweep [m] (see
+                :func:`newtonapf.kernels.obstacles.obstacle_distance`); zero when None.
+        """
+        from newtonapf.geometry.coal_obstacles import Boxes, Capsules, Meshes
+        from newtonapf.geometry.obstacles import Spheres
+
+        out = self._template.copy()
+        o = 0
+        for g in groups:
+            rows = slice(o, o + g.count)
+            o += g.count
+            kind = type(g)
+            if kind is Spheres:
+                out[rows, lay.P:lay.P + 3] = g.centers
+            elif kind is Capsules:
+                out[rows, lay.P:lay.P + 3] = g.starts
+                out[rows, lay.Q:lay.Q + 3] = g.ends
+            elif kind is Boxes or kind is Meshes:
+                out[rows, lay.P:lay.P + 3] = g.centers if kind is Boxes else g.positions
+                out[rows, lay.ROT:lay.ROT + 9] = np.asarray(g.rotations).reshape(-1, 9)
+                centres, radii = g.bounding_spheres()
+                out[rows, lay.BSC:lay.BSC + 3] = centres
+                out[rows, lay.BSR] = radii
+                out[rows, lay.MARGIN] = g.exact_margin
+        if sweeps is not None:
+            out[:, lay.SWEEP:lay.SWEEP + 3] = sweeps
+        return out
