@@ -25,9 +25,9 @@ a facet plane (within ``1e-7 (1 + bounding radius)``) whose normal is the contac
 GJK simplex's core vertices.
 
 **The sweep.** Column ``SWEEP`` of a row holds ``delta`` (3,) [m]; the distance is then
-to the obstacle swept along ``[0, delta]`` (its Minkowski sum with that segment: support
-``s(d) + max(0, d . delta) ...``), e.g. where a moving obstacle will be within a horizon.
-A zero sweep costs one comparison.
+to the obstacle swept along ``[0, delta]``, its Minkowski sum with that segment (support
+value ``h(d) + max(0, d . delta)``), e.g. where a moving obstacle will be within a
+horizon. A zero sweep costs one comparison.
 """
 
 from __future__ import annotations
