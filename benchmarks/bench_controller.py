@@ -1,16 +1,20 @@
-"""Latency of one controller tick among moving spheres, on one core.
+"""Latency of one controller tick among moving spheres, on one core, compiled and Python.
 
 A tick is :meth:`newtonapf.control.Controller.step`: the evaluation at the measured
-configuration, the local model, the direction, the scaling to the velocity limits and
-the continuous check of the tick's joint path. The loop around it (moving the spheres
-by their velocities, integrating the command) is not timed.
+configuration, the local model and the direction (the law), the safety filter's QP with
+the moving spheres' rows, the jerk-limited generator and the check of the tick's track
+(the tick and the braking to rest), with the cut-back. By default it is one compiled call
+(:mod:`newtonapf.control.fused`); the Python tick, its reference, is timed beside it in
+the same run. The loop around it (moving the spheres, taking the command's position) is
+not timed.
 
 Scenes are seeded: M spheres of radius 4-6 cm placed with their surfaces 6-15 cm from
-random points of the arm at its start, moving in random directions at 0.02-0.1 m/s,
-their paths at least 0.3 m from the base's vertical axis (nearer the base the links can
-barely move, and no controller can outrun an obstacle there), with self-collision and
-joint limits (the scene defaults). The issue's target for
-iiwa14 or Panda with 10 moving spheres is p50 <= 100 us and p99 <= 300 us.
+random points of the arm at its start, moving in random directions at 0.02-0.1 m/s (or
+0.5-1.6 m/s for the fast rows), their paths at least 0.3 m from the base's vertical axis,
+with self-collision and joint limits (the scene defaults), and the box cell of
+``bench_spatial.py`` (a table and 4 fixtures, static). The issues' targets for iiwa14 or
+Panda with 10 moving spheres, and for the box cell: p50 <= 100 us, p99 <= 300 us, max <=
+1 ms.
 
 Usage: ``python benchmarks/bench_controller.py [--ticks 2000]``. Prints a markdown table
 with the machine and versions. The garbage collector is frozen and disabled around the
@@ -79,20 +83,30 @@ def random_spheres(
     return {**base, "obstacles": spheres}, v
 
 
-def time_ticks(scene_dict: dict, velocities: np.ndarray, ticks: int) -> dict[str, float]:
-    """Latency percentiles of ``ticks`` controller ticks at 1 kHz among moving spheres."""
+def time_ticks(scene_dict: dict, velocities: np.ndarray, ticks: int, fused: bool = True,
+               rate: float = 1000.0) -> dict[str, float]:
+    """Latency percentiles of ``ticks`` controller ticks among moving spheres [us].
+
+    Returns:
+        ``p50``, ``p99``, ``max`` [us], ``pairs`` (mean hard rows of the filter: the pairs
+        within their influence distance), the controller's counters, and ``checks`` (the
+        most distance queries one tick's checks made).
+    """
     scene = scene_from_dict(scene_dict)
     problem = scene.problem
     world = problem.world
     start = world.obstacle_positions()
     motion = WorldMotion(world, {i: ConstantVelocity(start[i], velocities[i])
                                  for i in range(len(velocities))})
-    c = Controller(problem, rate=1000.0)
+    c = Controller(problem, rate=rate, fused=fused)
     q = scene.q0.copy()
     for _ in range(20):  # warm-up, caches
         c.step(q)
+    c.reset(scene.q0)
+    q = scene.q0.copy()
     lat = np.empty(ticks)
-    pairs = []
+    pairs = np.empty(ticks)
+    checks = 0
     gc.collect()
     gc.freeze()
     gc.disable()
@@ -100,55 +114,68 @@ def time_ticks(scene_dict: dict, velocities: np.ndarray, ticks: int) -> dict[str
         for k in range(ticks):
             motion.apply(k * c.dt)
             t0 = time.perf_counter()
-            qdot = c.step(q)
+            c.step(q)
             lat[k] = time.perf_counter() - t0
-            q = q + qdot * c.dt
-            ev = c.last.evaluation
-            pairs.append(len(ev.prox.obstacle) + len(ev.prox.self_contacts))
+            q = c.command.q.copy()
+            report = c.last if c.fused is None else None
+            pairs[k] = (c.fused.info[4] if c.fused is not None
+                        else len(report.evaluation.prox.obstacle)
+                        + len(report.evaluation.prox.self_contacts))
+            checks = max(checks, int(c.fused.info[2]) if c.fused is not None else report.checks)
     finally:
         gc.enable()
         gc.unfreeze()
     us = lat * 1e6
     return {"p50": float(np.percentile(us, 50)), "p99": float(np.percentile(us, 99)),
             "max": float(us.max()), "pairs": float(np.mean(pairs)),
-            "recoveries": float(c.recoveries)}
+            "recoveries": float(c.recoveries), "safe_stops": float(c.safe_stops),
+            "evasions": float(c.evasions), "infeasible": float(c.infeasible_ticks),
+            "checks": float(checks)}
 
 
 def main(argv: list[str] | None = None) -> int:
     """Print the table."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--ticks", type=int, default=2000)
+    p.add_argument("--python-ticks", type=int, default=200,
+                   help="ticks of the Python tick, timed beside the compiled one")
     args = p.parse_args(argv)
+    from bench_spatial import cell_scene
+
     print(f"Machine: {machine()}; kernels: {backend_name()}")
-    print(f"{args.ticks} ticks at 1 kHz per row; latency of Controller.step [us].\n")
-    print("| robot | joints | moving spheres | mean active pairs | p50 [us] | p99 [us] "
-          "| max [us] | recoveries |")
-    print("|---|---|---|---|---|---|---|---|")
-    rows = [
+    print(f"{args.ticks} compiled ticks at 1 kHz per row ({args.python_ticks} of the Python "
+          "tick); latency of Controller.step [us].\n")
+    print("| scene | joints | obstacles | mean rows within influence | p50 [us] | p99 [us] "
+          "| max [us] | most checks in a tick | Python tick p50 [us] | compiled/Python "
+          "| recoveries, safe stops, evasions, infeasible |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    arms = [
         ("iiwa14", {"robot": {"type": "urdf", "model": "iiwa14", "q0": "home"},
                     "goal": {"position": [0.2, 0.6, 0.3]}}),
         ("panda", {"robot": {"type": "urdf", "model": "panda",
                              "q0": [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785]},
                    "goal": {"position": [0.5, -0.2, 0.3]}}),
     ]
-    for name, base in rows:
+    rows = []
+    for name, base in arms:
         scene_dict, v = random_spheres(base, 10, seed=7, seconds=args.ticks / 1000.0)
-        r = time_ticks(scene_dict, v, args.ticks)
-        nq = scene_from_dict(scene_dict).problem.nq
-        print(f"| {name} | {nq} | 10 | {r['pairs']:.1f} | {r['p50']:.1f} | {r['p99']:.1f} "
-              f"| {r['max']:.0f} | {r['recoveries']:.0f} |")
+        rows.append((f"{name}, 10 spheres at 0.02-0.1 m/s", scene_dict, v))
+        fast = v / np.linalg.norm(v, axis=1)[:, None] * np.linspace(0.5, 1.6, len(v))[:, None]
+        rows.append((f"{name}, 10 spheres at 0.5-1.6 m/s", scene_dict, fast))
+    cell = cell_scene()
+    rows.append(("iiwa14 box cell (table + 4 boxes)", cell, np.zeros((len(cell["obstacles"]),
+                                                                       3))))
     test2 = load_scene(ROOT / "scenes" / "paper_test2.toml")
-    c = Controller(test2.problem, rate=1000.0)
-    q = test2.q0.copy()
-    lat = []
-    for _ in range(args.ticks):
-        t0 = time.perf_counter()
-        qd = c.step(q)
-        lat.append(time.perf_counter() - t0)
-        q = q + qd * c.dt
-    us = np.array(lat) * 1e6
-    print(f"| planar 15 (paper Test 2, static) | 15 | 0 | - | {np.percentile(us, 50):.1f} "
-          f"| {np.percentile(us, 99):.1f} | {us.max():.0f} | {c.recoveries} |")
+    rows.append(("planar 15 (paper Test 2, static)", test2.config,
+                 np.zeros((test2.problem.world.n_obstacles, 2))))
+    for label, scene_dict, v in rows:
+        r = time_ticks(scene_dict, v, args.ticks)
+        py = time_ticks(scene_dict, v, args.python_ticks, fused=False)
+        problem = scene_from_dict(scene_dict).problem
+        print(f"| {label} | {problem.nq} | {problem.world.n_obstacles} | {r['pairs']:.1f} "
+              f"| {r['p50']:.1f} | {r['p99']:.1f} | {r['max']:.0f} | {r['checks']:.0f} "
+              f"| {py['p50']:.0f} | {r['p50'] / py['p50']:.3f} | {r['recoveries']:.0f}, "
+              f"{r['safe_stops']:.0f}, {r['evasions']:.0f}, {r['infeasible']:.0f} |")
     return 0
 
 

@@ -52,8 +52,10 @@ def test_scene_as_shipped_safeguarded_newton():
 
 
 def test_scene_as_shipped_paper_step_newton():
-    r = run(load_test2(), step="paper")  # the library's default alpha, 0.02 rad
-    assert (r.reason, r.iterations, r.safety_cuts) == ("goal", 91, 0)
+    # The library's default alpha, 0.02 rad, on the scene's default profile paper_c2
+    # (91 with paper_c1, whose curvature jumps at rho1).
+    r = run(load_test2(), step="paper")
+    assert (r.reason, r.iterations, r.safety_cuts) == ("goal", 81, 0)
 
 
 def test_reproduction_safeguarded_newton_settles():

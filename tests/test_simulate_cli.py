@@ -33,8 +33,8 @@ def test_shipped_dynamic_scenes_reach_the_goal_without_violations(name, tmp_path
     assert s["min_clearance"] > 0
     assert set(s["latency_us"]) == {"p50", "p99", "max"}
     rows = out.read_text().splitlines()
-    nq = len(rows[0].split(",")) - 1
-    assert rows[0] == "t," + ",".join(f"q{i + 1}" for i in range(nq))
+    nq = (len(rows[0].split(",")) - 1) // 3
+    assert rows[0] == "t," + ",".join(f"{k}{i + 1}" for k in ("q", "qd", "qdd") for i in range(nq))
     assert len(rows) == s["ticks"] + 2
     t = np.array([float(r.split(",")[0]) for r in rows[1:]])
     assert t[0] == 0.0
@@ -52,12 +52,13 @@ def test_flags_override_the_control_table(tmp_path):
 
 
 def test_hold_runs_on_after_the_goal(tmp_path):
+    # The arm waits for the crossing spheres and reaches the goal after about 5.2 s.
     js = tmp_path / "s.json"
-    code = main(["simulate", str(SCENES / "panda_crossing.toml"), "--hold", "--duration", "2.5",
+    code = main(["simulate", str(SCENES / "panda_crossing.toml"), "--hold", "--duration", "6.5",
                  "--json", str(js), "--quiet"])
     s = json.loads(js.read_text())
-    assert code == 0 and s["reason"] == "duration" and s["ticks"] == 2500
-    assert s["time_to_goal"] < 2.5 and s["violations"] == 0
+    assert code == 0 and s["reason"] == "duration" and s["ticks"] == 6500
+    assert s["time_to_goal"] < 6.5 and s["time_at_goal"] > 0 and s["violations"] == 0
 
 
 def _with_obstacle(**keys):

@@ -171,15 +171,19 @@ def test_joint_limit_that_keeps_the_elbow_from_bending(field: bool) -> None:
     assert doc["stall_cause"] == "joint_limit" and doc["stall_obstacle"] is None
 
 
-@pytest.mark.parametrize("step", ["safeguarded", "paper"])
-def test_obstacle_in_front_of_the_goal_is_named(step: str) -> None:
+@pytest.mark.parametrize(("step", "profile"), [("safeguarded", "paper_c2"),
+                                               ("paper", "paper_c1")])
+def test_obstacle_in_front_of_the_goal_is_named(step: str, profile: str) -> None:
     # The goal is 0.07 m from the first circle's surface, inside its influence
     # distance: the repulsion holds the end effector short of it. The second circle
-    # is far from everything and must not be named.
+    # is far from everything and must not be named. The paper's fixed step on the
+    # default paper_c2 profile does not stagnate here: it alternates between two
+    # configurations while the potential still falls by 1e-4 relative every 200
+    # iterations, and the run ends at max_iterations; on paper_c1 it stalls.
     _, result, doc = run({
         "robot": {"type": "planar", "links": 3, "link_length": 0.3, "q0": "upright"},
         "goal": {"position": [0.5, 0.5], "tolerance": 0.001},
-        "field": NO_SELF,
+        "field": {**NO_SELF, "repulsion": profile},
         "obstacles": [{"type": "circle", "center": [-0.6, 0.2], "radius": 0.05},
                       {"type": "circle", "center": [0.5, 0.62], "radius": 0.05}],
     }, step=step)

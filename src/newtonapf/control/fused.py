@@ -23,15 +23,17 @@ FORECAST_SAMPLES = 9
 def fused_for(controller: Any) -> FusedTick | None:
     """The fused tick of a controller, or None when the kernels do not cover it.
 
-    Covered: the tracking law (with or without the filter) on a problem whose compiled
-    evaluator is the planar one (:class:`~newtonapf.kernels.planar_problem.PlanarKernel`).
+    Covered: the tracking law (with or without the filter) on a problem with a compiled
+    evaluator, planar (:class:`~newtonapf.kernels.planar_problem.PlanarKernel`) or spatial
+    (:class:`~newtonapf.kernels.spatial_problem.SpatialKernel`).
     """
     if controller.law != "tracking":
         return None
     kernel = getattr(controller.problem, "_kernel", None)
     from newtonapf.kernels.planar_problem import PlanarKernel
+    from newtonapf.kernels.spatial_problem import SpatialKernel
 
-    if isinstance(kernel, PlanarKernel):
+    if isinstance(kernel, (PlanarKernel, SpatialKernel)):
         return FusedTick(controller, kernel)
     return None
 
@@ -41,14 +43,16 @@ class FusedTick:
 
     Args:
         controller: The controller it runs for (its settings are read once, here).
-        kernel: The problem's compiled planar evaluator.
+        kernel: The problem's compiled evaluator (planar or spatial).
     """
 
     def __init__(self, controller: Any, kernel: Any) -> None:
         from newtonapf.control.check import joint_room
-        from newtonapf.kernels import tick_planar
+        from newtonapf.kernels import tick_planar, tick_spatial
+        from newtonapf.kernels.planar_problem import PlanarKernel
 
-        self._tick = tick_planar.tick
+        self.planar = isinstance(kernel, PlanarKernel)
+        self._tick = tick_planar.tick if self.planar else tick_spatial.tick
         problem = controller.problem
         self.problem = problem
         self.kernel = kernel
@@ -128,35 +132,51 @@ class FusedTick:
         if self.filter is not None:
             self._forecast()
         vel = np.ascontiguousarray(self.problem.world.obstacle_velocities, dtype=float)
-        self.raw = self._tick(
-            self._q, k.chain, k.base, k.cum, k.obst, k.pairs, k.fkind, k.fpar, k.flim, k.sc,
-            vel, self.forecast, self.has_forecast, self.cfg, self.vmax, self.amax, self.jmax,
-            self.room_lo, self.room_hi, self.has_room, self.reach, self.relative, cmd,
-            self.mem, self.lam, self.nlam, self.target, self.info,
-        )
+        if self.planar:
+            self.raw = self._tick(
+                self._q, k.chain, k.base, k.cum, k.obst, k.pairs, k.fkind, k.fpar, k.flim,
+                k.sc, vel, self.forecast, self.has_forecast, self.cfg, self.vmax, self.amax,
+                self.jmax, self.room_lo, self.room_hi, self.has_room, self.reach,
+                self.relative, cmd, self.mem, self.lam, self.nlam, self.target, self.info,
+            )
+        else:
+            self.raw = self._tick(
+                self._q, k.jp, k.jax, k.caps, k.capj, k.eep, k.lim, k.obst, k.hull, k.pairs,
+                k.fkind, k.fpar, k.flim, k.sc, k.reach, k.after, k.support, vel,
+                self.forecast, self.has_forecast, self.cfg, self.vmax, self.amax, self.jmax,
+                self.room_lo, self.room_hi, self.has_room, self.relative, cmd, self.mem,
+                self.lam, self.nlam, self.target, self.info,
+            )
         info = self.info
         return _KINDS[int(info[0])], int(info[1]), int(info[2]), bool(info[3] > 0.0)
 
     def evaluation(self):
         """The :class:`~newtonapf.problem.Evaluation` at the last tick's start (built now)."""
-        from newtonapf.kernels.planar_problem import KernelPlanarState
         from newtonapf.kernels.views import KernelProximity, make_clearance, make_evaluation
 
-        joints, orho, srho, cp, cs, margins, links, minimum, u, nrows = self.raw
         q = self._q.copy()
-        state = KernelPlanarState(self.problem.nq, q, joints, orho, srho)
+        if self.planar:
+            from newtonapf.kernels.planar_problem import KernelPlanarState
+
+            joints, orho, srho, cp, cs, margins, links, minimum, u, nrows = self.raw
+            state = KernelPlanarState(self.problem.nq, q, joints, orho, srho)
+        else:
+            (t_world, org, axes, seg_a, seg_b, ee, p_ee, r_ee, orho, srho, cp, cs, margins,
+             links, minimum, u, nrows) = self.raw
+            state = self.kernel._state(self.kernel.robot, q, t_world, org, axes, seg_a, seg_b,
+                                       ee, p_ee, r_ee, orho, srho)
         state.kernel_rows = int(nrows)
         clearance = make_clearance(cp, cs, margins, self.problem.joint_rho0, links, minimum)
         return make_evaluation(state, KernelProximity(self.problem, state), float(u), clearance)
 
     def clearance_minimum(self) -> float:
         """The smallest clearance at the last tick's start [m]."""
-        return float(self.raw[7])
+        return float(self.raw[7] if self.planar else self.raw[14])
 
     def goal_error(self) -> float:
         """The goal frame's position error at the last tick's start [m]."""
-        joints = self.raw[0]
-        return float(np.linalg.norm(joints[-1] - self.problem.attraction.goal))
+        p = self.raw[0][-1] if self.planar else self.raw[6]
+        return float(np.linalg.norm(p - self.problem.attraction.goal))
 
 
 _KINDS = ("nominal", "cut", "safe_stop", "evade", "recovery", "failure")
