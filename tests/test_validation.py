@@ -13,6 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from newtonapf.checks import check_goal_reachable
 from newtonapf.cli import main
 from newtonapf.errors import (
     CollisionAtStartError,
@@ -34,7 +35,7 @@ from newtonapf.geometry.proximity import World
 from newtonapf.kinematics.planar import PlanarChain
 from newtonapf.problem import Problem
 from newtonapf.scene import load_scene, read_toml, scene_from_dict
-from newtonapf.validation import check_configuration, check_goal_reachable
+from newtonapf.validation import check_configuration
 from test_cli import assert_one_line_error, write_scene
 
 SCENES = Path(__file__).resolve().parents[1] / "src" / "newtonapf" / "scenes"

@@ -4,7 +4,13 @@ Implements Safeea, Bearee and Neto, "Collision Avoidance of Redundant Robotic
 Manipulators Using Newton's Method" (J. Intell. Robot. Syst., 2020).
 """
 
-from newtonapf.errors import CollisionAtStartError, InputError, NewtonAPFError, UnknownNameError
+from newtonapf.errors import (
+    CollisionAtStartError,
+    InputError,
+    NewtonAPFError,
+    UnknownNameError,
+    UnreachableGoalError,
+)
 from newtonapf.problem import Problem
 from newtonapf.solver import Damping, PlanResult, SolverSettings, solve
 
@@ -19,5 +25,6 @@ __all__ = [
     "Problem",
     "SolverSettings",
     "UnknownNameError",
+    "UnreachableGoalError",
     "solve",
 ]

@@ -67,6 +67,16 @@ class CollisionAtStartError(InputError):
         super().__init__(field, reason)
 
 
+class UnreachableGoalError(InputError):
+    """The goal is provably out of reach.
+
+    It is beyond the arm's reach, or so near an obstacle that the goal frame's link
+    would be inside that obstacle's forbidden zone there. Raised before anything is
+    solved, by the scene loader and by :func:`newtonapf.solve`; see
+    :func:`newtonapf.checks.check_goal_reachable`.
+    """
+
+
 def _renamed(field: str, names: Mapping[str, str]) -> str | None:
     """``field`` with its longest key in ``names`` replaced, or None when none matches.
 

@@ -2,86 +2,19 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from functools import cached_property
-
 import numpy as np
 
 from newtonapf.assembly import Model, assemble
+from newtonapf.checks import check_problem
 from newtonapf.errors import CollisionAtStartError, InputError
+from newtonapf.evaluation import Clearance, Evaluation
 from newtonapf.fields.attraction import PositionAttraction
 from newtonapf.fields.field import Field
 from newtonapf.fields.joint_limits import JointLimitRepulsion
-from newtonapf.geometry.proximity import Proximity, World
+from newtonapf.geometry.proximity import World
 from newtonapf.kernels import compile_problem
 from newtonapf.kinematics.base import Robot, RobotState
-from newtonapf.validation import check_configuration, check_problem, real
-
-
-@dataclass(frozen=True)
-class Clearance:
-    """How far every monitored pair is from its forbidden zone.
-
-    Attributes:
-        pairs: (L, M) ``rho - rho0`` of every link/obstacle pair [m].
-        self_pairs: (P,) ``rho - rho0_self`` of every self-collision pair [m] (a lower
-            bound for pairs the broad phase found far apart).
-        joints: (nq,) distance of each joint to its nearer limit [rad]; (0,) for a
-            robot without limits.
-        joint_rho0: The joint-limit barrier's pole distance [rad] when the problem has a
-            joint-limit field: a joint at or within it is unsafe (the barrier is
-            infinite there). None without one: a joint may then rest on its limit.
-    """
-
-    pairs: np.ndarray
-    self_pairs: np.ndarray
-    joints: np.ndarray
-    joint_rho0: float | None = None
-
-    @cached_property
-    def links(self) -> np.ndarray:
-        """(L,) each link's minimum clearance to any obstacle [m]; inf with none."""
-        if self.pairs.shape[1] == 0:
-            return np.full(self.pairs.shape[0], np.inf)
-        return self.pairs.min(axis=1)
-
-    @cached_property
-    def minimum(self) -> float:
-        """The smallest metric clearance over obstacles and self pairs [m]."""
-        m = np.inf
-        if self.pairs.size:
-            m = min(m, float(self.pairs.min()))
-        if self.self_pairs.size:
-            m = min(m, float(self.self_pairs.min()))
-        return m
-
-    @property
-    def safe(self) -> bool:
-        """No pair is at or inside its forbidden zone and no joint outside its limits."""
-        if self.joints.size == 0:
-            joints_ok = True
-        elif self.joint_rho0 is None:
-            joints_ok = bool(self.joints.min() >= 0.0)
-        else:
-            joints_ok = bool(self.joints.min() > self.joint_rho0)
-        return self.minimum > 0.0 and joints_ok
-
-
-@dataclass(frozen=True)
-class Evaluation:
-    """The potential and clearances at one configuration (no derivatives).
-
-    Attributes:
-        state: The robot at that configuration.
-        prox: The distances there.
-        value: Total potential [J]; +inf when not :attr:`Clearance.safe`.
-        clearance: Clearances there.
-    """
-
-    state: RobotState
-    prox: Proximity
-    value: float
-    clearance: Clearance
+from newtonapf.validation import check_configuration, real
 
 
 class Problem:
@@ -273,3 +206,6 @@ class Problem:
                         float(c.joints[j] - f.barrier.rho0),
                     )
         return ev
+
+
+__all__ = ["Clearance", "Evaluation", "Problem"]

@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from newtonapf.evaluation import Clearance, Evaluation
 from newtonapf.geometry.proximity import Proximity
-from newtonapf.problem import Clearance, Evaluation
 
 
 def _defaults(cls: type) -> dict:

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from newtonapf import validation
+from newtonapf import checks
 from newtonapf.control.motion import WorldMotion
 from newtonapf.defaults import default_k_rep
 from newtonapf.errors import InputError, keyed
@@ -472,8 +472,8 @@ def scene_from_dict(
     settings = build_settings(solver, goal["tolerance"])
     with np.errstate(all="ignore"):  # An overflow is diagnosed below, by key.
         problem.check_start(built.q0)
-    validation.check_goal_reachable(problem, goal["tolerance"])
-    validation.check_start_finite(problem, built.q0, {**KEYS, **built.keys})
+    checks.check_goal_reachable(problem, goal["tolerance"])
+    checks.check_start_finite(problem, built.q0, {**KEYS, **built.keys})
     control = check_control(t.get("control", {}), problem.nq)
     motion = None
     if specs:
