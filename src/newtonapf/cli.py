@@ -14,6 +14,7 @@ import argparse
 import importlib
 import json
 import os
+import re
 import signal
 import sys
 import time
@@ -72,9 +73,15 @@ def _add_progress_flags(parser: argparse.ArgumentParser) -> None:
                        help="no progress and no notes on stderr (errors still show)")
 
 
+def plain(text: str) -> str:
+    """``text`` for the terminal: reST literals and roles (:class:`X`) lose their markup."""
+    text = re.sub(r":[a-z]+:`~?([^`]*)`", r"\1", text)
+    return re.sub(r"``([^`]*)``", r"\1", text)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    parser = _Parser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = _Parser(prog=PROG, description=plain(__doc__.splitlines()[0]))
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(
         dest="command", metavar="COMMAND", required=True, parser_class=_Parser

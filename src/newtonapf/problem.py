@@ -157,6 +157,25 @@ class Problem:
         terms = [t for f in self.fields if (t := f.terms(ev.state, ev.prox, full)) is not None]
         return assemble(terms, self.nq, full, n_goal=len(self.goal_fields), hessian=hessian)
 
+    def _units_hint(self, q: np.ndarray) -> str:
+        """A hint for a start given in degrees, or "" when it does not look like one.
+
+        It looks like degrees when some angle is beyond a half turn and the same numbers
+        read as degrees are within every limit, or when some angle is beyond a full turn
+        (no revolute joint of the shipped robots turns that far).
+        """
+        big = float(np.max(np.abs(q), initial=0.0))
+        if big <= np.pi:
+            return ""
+        as_degrees = np.radians(q)
+        if np.all(as_degrees >= self.robot.lower) and np.all(as_degrees <= self.robot.upper):
+            shown = ", ".join(f"{v:.4g}" for v in as_degrees)
+            return (f"; angles are in radians, and these look like degrees: read as degrees "
+                    f"they would be [{shown}] rad, within the limits")
+        if big > 2.0 * np.pi:
+            return "; angles are in radians (a value beyond 2 pi looks like degrees)"
+        return ""
+
     def check_start(self, q: np.ndarray) -> Evaluation:
         """Evaluate the start configuration and refuse one already in collision.
 
@@ -172,8 +191,9 @@ class Problem:
             j = int(np.argmin(c.joints))
             raise CollisionAtStartError(
                 "robot.q0",
-                f"joint {j + 1} is outside its limits [{self.robot.lower[j]:.4g}, "
-                f"{self.robot.upper[j]:.4g}] rad",
+                f"joint {j + 1} is at {q[j]:.4g} rad, outside its limits "
+                f"[{self.robot.lower[j]:.4g}, {self.robot.upper[j]:.4g}] rad"
+                f"{self._units_hint(q)}",
                 float(c.joints.min()),
             )
         if c.pairs.size and c.pairs.min() <= 0:

@@ -25,6 +25,11 @@ def _unit(unit: str) -> str:
     return f" [{unit}]" if unit else ""
 
 
+def one_or_n(n: int) -> str:
+    """``one number or n numbers`` (just ``one number`` for n = 1), for messages."""
+    return "one number" if n == 1 else f"one number or {n} numbers"
+
+
 def real(
     value: Any,
     key: str,
@@ -130,4 +135,4 @@ def check_configuration(problem: Any, q: Any, key: str = "q") -> np.ndarray:
     return q
 
 
-__all__ = ["array", "check_configuration", "check_limit_order", "real"]
+__all__ = ["array", "check_configuration", "check_limit_order", "one_or_n", "real"]

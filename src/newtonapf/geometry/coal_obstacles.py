@@ -44,7 +44,7 @@ from newtonapf.geometry.contacts import Contacts
 from newtonapf.geometry.obstacles import ObstacleSet
 from newtonapf.geometry.segments import closest_between_segments
 from newtonapf.geometry.shapes import Box, Capsule, HalfSpace, Mesh, Shape
-from newtonapf.validation import array, real
+from newtonapf.validation import array, one_or_n, real
 
 try:
     import coal
@@ -348,7 +348,8 @@ class Meshes(_CoalConvexSet):
         self.rotations = _rotations(rotations, m, "obstacles.rotation")
         sc = array(scale, "obstacles.scale", finite=False)
         if sc.shape not in ((), (1,), (3,)):
-            raise InputError("obstacles.scale", f"must be one number or 3, got shape {sc.shape}")
+            raise InputError("obstacles.scale",
+                             f"must be one number or 3 numbers, got shape {sc.shape}")
         sc = np.broadcast_to(sc, (3,)).copy()
         if not np.all(np.isfinite(sc)) or np.any(sc <= 0):
             raise InputError("obstacles.scale", f"must be finite and > 0, got {scale}")
@@ -414,10 +415,12 @@ class Capsules(ObstacleSet):
         b = _points(ends, a.shape[0], "obstacles.end")
         r = array(radii, "obstacles.radius", "m", finite=False)
         if r.shape not in ((), (1,), (a.shape[0],)):
-            raise InputError("obstacles.radius", f"must be one number or {a.shape[0]} [m]")
+            raise InputError("obstacles.radius", f"must be {one_or_n(a.shape[0])} [m], "
+                             f"got shape {r.shape}")
         r = np.broadcast_to(r, (a.shape[0],)).copy()
-        if not np.all(np.isfinite(r)) or np.any(r < 0):
-            raise InputError("obstacles.radius", "must be finite and >= 0 [m]")
+        bad = r[~(np.isfinite(r) & (r >= 0))]
+        if bad.size:
+            raise InputError("obstacles.radius", f"must be finite and >= 0 [m], got {bad[0]:g}")
         self.starts, self.ends, self.radii = a, b, r
         self.count = a.shape[0]
 
@@ -513,7 +516,8 @@ class HalfSpaces(ObstacleSet):
         else:
             d = array(offsets, "obstacles.offset", "m", finite=False)
             if d.shape not in ((), (1,), (m,)):
-                raise InputError("obstacles.offset", f"must be one number or {m} [m]")
+                raise InputError("obstacles.offset", f"must be {one_or_n(m)} [m], "
+                                 f"got shape {d.shape}")
             d = np.broadcast_to(d, (m,)).copy()
             if not np.all(np.isfinite(d)):
                 raise InputError("obstacles.offset", "must be finite numbers [m]")

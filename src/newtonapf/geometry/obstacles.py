@@ -10,7 +10,7 @@ from newtonapf.errors import InputError
 from newtonapf.geometry.contacts import Contacts
 from newtonapf.geometry.segments import project_points_on_segments
 from newtonapf.geometry.shapes import Shape, Sphere
-from newtonapf.validation import array
+from newtonapf.validation import array, one_or_n
 
 
 class ObstacleSet(ABC):
@@ -108,10 +108,12 @@ class Spheres(ObstacleSet):
             )
         radii = array(radii, "obstacles.radius", "m")
         if radii.shape not in ((), (1,), (centers.shape[0],)):
-            raise InputError("obstacles.radius", f"must be one number or {centers.shape[0]} [m]")
+            raise InputError("obstacles.radius", f"must be {one_or_n(centers.shape[0])} [m], "
+                             f"got shape {radii.shape}")
         radii = np.broadcast_to(radii, (centers.shape[0],)).copy()
         if np.any(radii < 0):
-            raise InputError("obstacles.radius", "must be finite and >= 0 [m]")
+            raise InputError("obstacles.radius",
+                             f"must be finite and >= 0 [m], got {radii[radii < 0][0]:g}")
         self.centers = centers
         self.radii = radii
         self.count = centers.shape[0]

@@ -6,7 +6,7 @@ import numpy as np
 
 from newtonapf.errors import InputError
 from newtonapf.kinematics.base import Robot, RobotState, check_link_count
-from newtonapf.validation import array, check_limit_order
+from newtonapf.validation import array, check_limit_order, one_or_n
 
 
 def _perp(v: np.ndarray) -> np.ndarray:
@@ -115,8 +115,10 @@ class PlanarChain(Robot):
         if n_links is not None and lengths.size != n_links:
             raise InputError("robot.link_length", f"has {lengths.size} entries, expected {n_links}")
         check_link_count(lengths.size)
-        if not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
-            raise InputError("robot.link_length", "every length must be finite and > 0 [m]")
+        bad = lengths[~(np.isfinite(lengths) & (lengths > 0))]
+        if bad.size:
+            raise InputError("robot.link_length",
+                             f"every length must be finite and > 0 [m], got {bad[0]:g}")
         nq = lengths.size
         with np.errstate(over="ignore"):
             total = float(np.sum(lengths))
@@ -125,10 +127,12 @@ class PlanarChain(Robot):
         base_arr = array(base, "robot.base", "m", shape=(2,))
         radii = array(link_radius, "robot.link_radius", "m")
         if radii.shape not in ((), (1,), (nq,)):
-            raise InputError("robot.link_radius", f"must be one number or {nq} numbers [m]")
+            raise InputError("robot.link_radius", f"must be {one_or_n(nq)} [m], "
+                             f"got shape {radii.shape}")
         radii = np.broadcast_to(radii, (nq,)).copy()
         if np.any(radii < 0):
-            raise InputError("robot.link_radius", "must be finite and >= 0 [m]")
+            raise InputError("robot.link_radius",
+                             f"must be finite and >= 0 [m], got {radii[radii < 0][0]:g}")
         lo = np.full(nq, -np.inf) if lower is None else array(lower, "robot.lower", "rad",
                                                                finite=False)
         hi = np.full(nq, np.inf) if upper is None else array(upper, "robot.upper", "rad",

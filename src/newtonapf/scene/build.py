@@ -24,7 +24,7 @@ import numpy as np
 from newtonapf import checks
 from newtonapf.control.motion import WorldMotion
 from newtonapf.defaults import default_k_rep
-from newtonapf.errors import InputError, keyed
+from newtonapf.errors import InputError, UnknownNameError, keyed
 from newtonapf.fields.attraction import PositionAttraction
 from newtonapf.fields.barrier import Barrier
 from newtonapf.fields.field import Field
@@ -37,7 +37,13 @@ from newtonapf.kinematics.base import Robot, check_link_count
 from newtonapf.kinematics.planar import PlanarChain
 from newtonapf.problem import Problem
 from newtonapf.scene import schema
-from newtonapf.scene.motion import ControlSettings, MotionSpec, check_control, split_motion
+from newtonapf.scene.motion import (
+    ControlSettings,
+    MotionSpec,
+    check_control,
+    motion_keys,
+    split_motion,
+)
 from newtonapf.solver.newton import Damping
 from newtonapf.solver.run import SolverSettings, default_damping
 
@@ -267,7 +273,7 @@ def _obstacles(
             stripped.append((key, rest))
             index += 1
         entries = stripped
-        out = OBSTACLE_TYPES[kind](entries, built.robot, directory)
+        out = _build_run(kind, entries, built.robot, directory)
         if isinstance(out.obstacles, ObstacleSet):
             groups.append(out.obstacles)
         else:
@@ -276,6 +282,24 @@ def _obstacles(
     for i, spec in specs.items():
         configs[i] = {**configs[i], **spec.config()}
     return groups, configs, specs
+
+
+def _build_run(
+    kind: str, entries: list[tuple[str, Mapping[str, Any]]], robot: Robot, directory: Path
+) -> BuiltObstacles:
+    """A run of obstacles built by its type's builder.
+
+    The builder sees the tables without their motion keys, so an unknown key it finds is
+    re-raised with those keys among the valid choices: they are valid too.
+    """
+    try:
+        return OBSTACLE_TYPES[kind](entries, robot, directory)
+    except UnknownNameError as err:
+        is_key = err.field in {f"{key}.{err.name}" for key, _ in entries}
+        extra = [k for k in motion_keys(kind) if k not in err.choices]
+        if not (is_key and extra):
+            raise
+        raise UnknownNameError(err.field, err.name, [*err.choices, *extra]) from None
 
 
 def _fill_gains(field: dict[str, Any]) -> None:
@@ -338,6 +362,13 @@ def build_problem(
         )
 
 
+SETTINGS_KEYS = {
+    "SolverSettings.tolerance": "goal.tolerance",
+    "SolverSettings.orientation_tolerance": "solver.orientation_tolerance",
+}
+""":class:`SolverSettings` fields -> the scene keys that give them."""
+
+
 def build_settings(solver: Mapping[str, Any], tolerance: float) -> SolverSettings:
     """Solver settings from a validated ``[solver]`` table and the goal tolerance [m].
 
@@ -348,7 +379,8 @@ def build_settings(solver: Mapping[str, Any], tolerance: float) -> SolverSetting
     damping = None
     if solver["damping"]:
         damping = dataclasses.replace(default_damping(solver["step"]), **solver["damping"])
-    return SolverSettings(**rest, damping=damping, tolerance=tolerance)
+    with keyed(SETTINGS_KEYS):
+        return SolverSettings(**rest, damping=damping, tolerance=tolerance)
 
 
 @dataclass(frozen=True, eq=False)

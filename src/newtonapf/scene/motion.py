@@ -33,6 +33,15 @@ MOTION_KEYS = ("velocity", "path", "loop")
 REFERENCE_KEY = {"circle": "center", "sphere": "center", "box": "center", "mesh": "position"}
 """The key that a path replaces, per obstacle type (capsules move ``a`` and ``b``)."""
 
+STATIC_TYPES = ("halfspace",)
+"""Obstacle types that cannot move (no motion keys)."""
+
+
+def motion_keys(kind: str) -> tuple[str, ...]:
+    """The motion keys an obstacle of type ``kind`` accepts besides its type's own."""
+    return () if kind in STATIC_TYPES else MOTION_KEYS
+
+
 CONTROL_KEYS = ("rate", "duration", "max_joint_velocity", "max_joint_acceleration", "hold")
 """Keys of the ``[control]`` table."""
 
@@ -83,7 +92,7 @@ def split_motion(
     rest = {k: v for k, v in t.items() if k not in MOTION_KEYS}
     if not any(k in t for k in MOTION_KEYS):
         return rest, None
-    if kind == "halfspace":
+    if kind in STATIC_TYPES:
         name = next(k for k in MOTION_KEYS if k in t)
         raise InputError(f"{key}.{name}", "a half-space cannot move")
     if "velocity" in t and "path" in t:

@@ -17,6 +17,9 @@ from newtonapf.solver.policies import POLICIES, PaperStep, SafeguardedStep, Step
 from newtonapf.solver.recorder import Recorder
 from newtonapf.solver.stepper import NumericalError, Stepper
 
+_NOT_SCENE_KEYS = ("tolerance", "orientation_tolerance")
+"""Settings whose errors name ``SolverSettings.<name>``: the scene gives them elsewhere."""
+
 
 @dataclass(frozen=True)
 class SolverSettings:
@@ -71,9 +74,9 @@ class SolverSettings:
             if isinstance(v, bool) or not (
                 isinstance(v, (int, float)) and np.isfinite(v) and v > 0
             ):
-                name = {"tolerance": "goal.tolerance",
-                        "orientation_tolerance": "goal.orientation_tolerance"}.get(key)
-                raise InputError(name or f"solver.{key}", f"must be a finite number > 0, got {v}")
+                # Not [solver] keys: the scene's builder names its own (goal.tolerance).
+                name = f"SolverSettings.{key}" if key in _NOT_SCENE_KEYS else f"solver.{key}"
+                raise InputError(name, f"must be a finite number > 0, got {v}")
         for key in ("alpha", "max_step"):
             # A joint step beyond half a turn has no physical meaning.
             if getattr(self, key) > np.pi:
