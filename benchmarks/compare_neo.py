@@ -62,8 +62,6 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-PANDA_HOME = (0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4)
-"""newtonapf's ``q0 = "home"`` of the Panda [rad] (``newtonapf.scene.spatial.HOME``)."""
 
 PANDA_QDLIM = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])
 """(7,) the Panda URDF's joint speed limits [rad/s], the default of both controllers."""
@@ -196,12 +194,14 @@ def spec_from_dict(d: Mapping[str, Any], path: Path) -> SceneSpec:
         InputError: On a value NEO's side cannot run (one line naming the dotted key).
         UnknownNameError: On an unknown obstacle or control key.
     """
+    from newtonapf.robots import home as robot_home
+
     robot = d.get("robot", {})
     if robot.get("type") != "urdf" or robot.get("model") != "panda":
         raise InputError("robot.model", "the NEO comparison runs the Panda only "
                          "(robot.type = 'urdf', robot.model = 'panda')")
     q0 = robot.get("q0", "home")
-    q0 = np.array(PANDA_HOME) if q0 == "home" else _vector(q0, "robot.q0", 7)
+    q0 = robot_home("panda") if q0 == "home" else _vector(q0, "robot.q0", 7)
     goal = d.get("goal", {})
     if goal.get("frame", GOAL_FRAME) != GOAL_FRAME:
         raise InputError("goal.frame", f"the NEO comparison uses {GOAL_FRAME!r}")

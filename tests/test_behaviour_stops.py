@@ -37,7 +37,8 @@ def far_run(method: str, window: int) -> PlanResult:
     robot = PlanarChain(0.2, 5)
     settings = SolverSettings(method=method, step="paper", alpha=0.02, stall_window=window,
                               max_iterations=3000)
-    return solve(free_problem(robot, FAR_GOAL), robot.upright(), settings)
+    # check_goal=False: the goal is out of reach on purpose, to exercise the stop rule.
+    return solve(free_problem(robot, FAR_GOAL), robot.upright(), settings, check_goal=False)
 
 
 def window_condition_holds(r: PlanResult, window: int, tol: float) -> bool:
@@ -96,7 +97,7 @@ def test_paper_step_ends_blocked_when_every_cut_is_unsafe(method):
     alpha = 0.05
     settings = SolverSettings(method=method, step="paper", alpha=alpha, max_iterations=2000,
                               tolerance=1e-3)
-    r = solve(problem, q0, settings)
+    r = solve(problem, q0, settings, check_goal=False)  # the goal is inside rho0 on purpose
     assert r.reason == "blocked", r.reason
     assert not r.converged and r.iterations < 2000
     assert r.safety_cuts > 0
@@ -114,7 +115,7 @@ def test_paper_step_ends_blocked_when_every_cut_is_unsafe(method):
 
 def test_safeguarded_step_ends_the_same_case_as_stagnation_not_blocked():
     problem, q0 = pulled_into_obstacle()
-    r = solve(problem, q0, SolverSettings(max_iterations=2000, tolerance=1e-3))
+    r = solve(problem, q0, SolverSettings(max_iterations=2000, tolerance=1e-3), check_goal=False)
     assert r.reason == "stagnation"
     assert np.all(r.clearance_links > 0)
 

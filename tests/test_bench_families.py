@@ -17,9 +17,9 @@ from hypothesis import strategies as st
 
 from conftest import fk_joints
 from newtonapf.bench.families import FAMILIES, get_family
+from newtonapf.bench.families.spatial import home
 from newtonapf.errors import InputError, UnknownNameError
 from newtonapf.scene.build import scene_from_dict
-from newtonapf.scene.spatial import HOME
 
 SAMPLE = 30
 
@@ -321,7 +321,7 @@ def test_dynamic_spheres_move_within_the_speed_range_and_cross_the_way() -> None
     assert get_family("dynamic").mode == "control"
     for d in draws:
         name = d.meta["robot"]
-        a = pinocchio_fk(name, EE[name], np.array(HOME[name]))  # start of the goal frame
+        a = pinocchio_fk(name, EE[name], home(name))  # start of the goal frame
         b = np.array(d.scene["goal"]["position"])
         q = np.array([d.meta[f"goal_q{k}"] for k in range(1, 8)])
         np.testing.assert_allclose(b, pinocchio_fk(name, EE[name], q), atol=1e-12)
@@ -367,7 +367,7 @@ def test_dynamic_control_keys_and_params() -> None:
 def test_dynamic_crossing_window_sets_when_spheres_cross() -> None:
     for d in sample("dynamic", {"crossing": [1.0, 1.0], "speed": [0.3, 0.3]}, n=4):
         name = d.meta["robot"]
-        a = pinocchio_fk(name, EE[name], np.array(HOME[name]))
+        a = pinocchio_fk(name, EE[name], home(name))
         b = np.array(d.scene["goal"]["position"])
         for o in d.scene["obstacles"]:
             c1 = np.array(o["center"]) + np.array(o["velocity"])  # at t = 1 s

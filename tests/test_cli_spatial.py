@@ -19,9 +19,8 @@ pin = pytest.importorskip("pinocchio")
 pytest.importorskip("coal")
 
 from newtonapf.cli import main  # noqa: E402
-from newtonapf.robots import load_robot  # noqa: E402
+from newtonapf.robots import HOME, load_robot  # noqa: E402
 from newtonapf.scene import read_toml  # noqa: E402
-from newtonapf.scene.spatial import HOME  # noqa: E402
 from test_cli import REQUIRED_KEYS, assert_one_line_error, run_cli, write_scene  # noqa: E402
 from test_scene import ROOT, SCENES  # noqa: E402
 

@@ -111,7 +111,7 @@ def test_runs_compile_nothing(rng):
     assert all(before)
     for step in ("paper", "safeguarded"):
         for method in ("newton", "gd", "momentum"):
-            solve(sc.problem, sc.q0, SolverSettings(method=method, step=step,
-                                                    max_iterations=5))
+            settings = SolverSettings(method=method, step=step, max_iterations=5)
+            solve(sc.problem, sc.q0, settings, check_goal=False)  # a random goal
     assert [len(k.signatures) for k in kernels] == before
     assert np.isfinite(sc.problem.evaluate(sc.q0).value)

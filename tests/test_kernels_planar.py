@@ -170,7 +170,9 @@ def test_runs_are_identical_on_both_paths(step, method, monkeypatch):
     sc = random_cluttered_scene(np.random.default_rng(4), 10, 6)
     fast, ref = twins(sc.problem, monkeypatch)
     settings = SolverSettings(method=method, step=step, max_iterations=30, alpha=0.02)
-    rf, rr = solve(fast, sc.q0, settings), solve(ref, sc.q0, settings)
+    # A random goal, maybe out of reach: the paths are compared all the same.
+    rf, rr = (solve(fast, sc.q0, settings, check_goal=False),
+              solve(ref, sc.q0, settings, check_goal=False))
     assert rf.iterations == rr.iterations and rf.reason == rr.reason
     assert rf.safety_cuts == rr.safety_cuts
     assert_close(rf.q, rr.q, 1e-9, 1e-12, "iterates")
@@ -294,7 +296,7 @@ def test_unsupported_problems_fall_back_to_the_reference_path(rng):
     g1 = own.model(own.evaluate(sc.q0)).g
     assert g1[0] - g0[0] == pytest.approx(0.3, rel=1e-9)
     assert np.allclose(g1[1:], g0[1:])
-    r = solve(own, sc.q0, SolverSettings(max_iterations=5))
+    r = solve(own, sc.q0, SolverSettings(max_iterations=5), check_goal=False)  # random goal
     assert r.iterations >= 1
 
 

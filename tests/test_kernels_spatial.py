@@ -189,7 +189,8 @@ def test_spatial_runs_are_identical_on_both_paths(name, step, robots, monkeypatc
     # 20 iterations: the chain's run stalls at a stationary point at about 25, where
     # steps of 1e-8 rad are accepted or not on differences of rounding in u.
     s = SolverSettings(step=step, max_iterations=20)
-    rf, rr = solve(fast, q0, s), solve(ref, q0, s)
+    # The drawn goal may be out of the chain's reach: the paths are compared all the same.
+    rf, rr = solve(fast, q0, s, check_goal=False), solve(ref, q0, s, check_goal=False)
     assert (rf.iterations, rf.reason, rf.safety_cuts) == (rr.iterations, rr.reason,
                                                           rr.safety_cuts)
     assert_close(rf.q, rr.q, 1e-9, 1e-12, "iterates")
@@ -269,7 +270,8 @@ def test_orientation_goal_on_both_paths(robots, monkeypatch):
             assert fast.goal_error(fast.evaluate(q).state) == pytest.approx(
                 ref.goal_error(ref.evaluate(q).state), rel=1e-12, abs=1e-14)
     s = SolverSettings(max_iterations=20)
-    rf, rr = solve(fast, q0, s), solve(ref, q0, s)
+    # The drawn goal may be out of the chain's reach: the paths are compared all the same.
+    rf, rr = solve(fast, q0, s, check_goal=False), solve(ref, q0, s, check_goal=False)
     assert rf.iterations == rr.iterations
     assert_close(rf.q, rr.q, 1e-9, 1e-12, "iterates with an orientation goal")
 

@@ -19,7 +19,7 @@ def test_unreachable_planar_goal_ends_as_stagnation_at_full_stretch(method):
     robot = PlanarChain(0.2, 5)  # 1 m long; goal 10 m away: best possible error is 9 m
     problem = _free_problem(robot, [10.0, 0.0])
     settings = SolverSettings(method=method, max_iterations=5000)
-    r = solve(problem, robot.upright(), settings)
+    r = solve(problem, robot.upright(), settings, check_goal=False)  # out of reach on purpose
     assert r.reason == "stagnation"
     assert r.iterations < settings.max_iterations
     assert r.final_error == pytest.approx(9.0, abs=2e-3)
@@ -31,7 +31,8 @@ def test_unreachable_spatial_goal_ends_as_stagnation():
     problem = Problem(robot, World(robot, []), PositionAttraction(np.array([3.0, 0.0, 0.5])),
                       [], rho0=0.0)
     settings = SolverSettings(max_iterations=3000)
-    r = solve(problem, np.array([0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0]), settings)
+    r = solve(problem, np.array([0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0]), settings,
+              check_goal=False)  # out of reach on purpose
     assert r.reason == "stagnation"
     assert r.iterations < settings.max_iterations
     # Stretched, the flange is 0.42 + 0.40 + 0.126 = 0.946 m from the shoulder joint at

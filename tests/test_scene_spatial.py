@@ -18,9 +18,8 @@ pytest.importorskip("coal")
 from newtonapf.fields.orientation import OrientationAttraction  # noqa: E402
 from newtonapf.geometry.coal_obstacles import Boxes, Capsules, HalfSpaces, Meshes  # noqa: E402
 from newtonapf.geometry.obstacles import Spheres  # noqa: E402
-from newtonapf.robots import DEFAULT_ALLOWED, load_robot  # noqa: E402
+from newtonapf.robots import DEFAULT_ALLOWED, HOME, load_robot  # noqa: E402
 from newtonapf.scene import load_scene, read_toml, scene_from_dict  # noqa: E402
-from newtonapf.scene.spatial import HOME  # noqa: E402
 from newtonapf.solver import solve  # noqa: E402
 from newtonapf.summary import summarize  # noqa: E402
 from test_scene import ROOT, SCENES  # noqa: E402

@@ -78,13 +78,13 @@ def check_problem(problem: Any) -> None:
             raise InputError(
                 "Problem.rho0",
                 f"is {problem.rho0:g} m, but the obstacle field's barrier has rho0 = "
-                f"{f.barrier.rho0:g} m; they must be equal",
+                f"{f.barrier.rho0:g} m; leave rho0 out to take the barrier's",
             )
         if isinstance(f, SelfCollisionRepulsion) and f.barrier.rho0 != problem.self_rho0:
             raise InputError(
                 "Problem.self_rho0",
                 f"is {problem.self_rho0:g} m, but the self-collision field's barrier has "
-                f"rho0 = {f.barrier.rho0:g} m; they must be equal",
+                f"rho0 = {f.barrier.rho0:g} m; leave self_rho0 out to take the barrier's",
             )
         if isinstance(f, JointLimitRepulsion) and f.lower.shape != (robot.nq,):
             raise InputError(

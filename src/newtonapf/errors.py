@@ -77,6 +77,20 @@ class UnreachableGoalError(InputError):
     """
 
 
+class NewtonAPFWarning(UserWarning):
+    """Base class of every warning newtonapf gives."""
+
+
+class JointLimitWarning(NewtonAPFWarning):
+    """A problem for a robot with joint limits has no joint-limit repulsion.
+
+    The step check keeps every configuration within the limits anyway, so nothing
+    unsafe follows; but nothing pushes a joint away from a limit before it arrives, and
+    a run may stall there (``stall_cause = "joint_limit"``). Scene files add the field
+    unless ``field.joint_limits.enabled = false``.
+    """
+
+
 def _renamed(field: str, names: Mapping[str, str]) -> str | None:
     """``field`` with its longest key in ``names`` replaced, or None when none matches.
 

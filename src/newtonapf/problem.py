@@ -2,19 +2,38 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from newtonapf.assembly import Model, assemble
 from newtonapf.checks import check_problem
-from newtonapf.errors import CollisionAtStartError, InputError
+from newtonapf.errors import CollisionAtStartError, InputError, JointLimitWarning
 from newtonapf.evaluation import Clearance, Evaluation
 from newtonapf.fields.attraction import PositionAttraction
 from newtonapf.fields.field import Field
 from newtonapf.fields.joint_limits import JointLimitRepulsion
+from newtonapf.fields.repulsion import ObstacleRepulsion
+from newtonapf.fields.self_collision import SelfCollisionRepulsion
 from newtonapf.geometry.proximity import World
 from newtonapf.kernels import compile_problem
 from newtonapf.kinematics.base import Robot, RobotState
 from newtonapf.validation import check_configuration, real
+
+
+def _pole(fields: list[Field], kind: type, given: float | None, name: str) -> float | None:
+    """``given``, or else the forbidden distance of the fields of type ``kind`` (0: none).
+
+    A value given is returned as it is: :func:`~newtonapf.checks.check_problem` refuses
+    it when it differs from a field's barrier.
+    """
+    if given is not None:
+        return given
+    poles = sorted({f.barrier.rho0 for f in fields if isinstance(f, kind)})
+    if len(poles) > 1:
+        raise InputError(f"Problem.{name}", f"the {kind.__name__} fields disagree, with rho0 = "
+                         f"{', '.join(f'{p:g}' for p in poles)} m; give them one rho0")
+    return poles[0] if poles else 0.0
 
 
 class Problem:
@@ -24,12 +43,22 @@ class Problem:
         robot: The robot.
         world: Obstacles and self-collision pairs.
         attraction: The goal field.
-        fields: Repulsion fields (obstacles, self-collision, joint limits).
-        rho0: Forbidden distance for link/obstacle pairs [m].
-        self_rho0: Forbidden distance for self-collision pairs [m].
+        fields: Repulsion fields (obstacles, self-collision, joint limits). Exactly these
+            are summed: a robot with joint limits and no :class:`JointLimitRepulsion`
+            here gets a :class:`~newtonapf.errors.JointLimitWarning` (the step check
+            still keeps every configuration within the limits).
+        rho0: Forbidden distance for link/obstacle pairs [m]. None (the default) takes
+            it from the :class:`ObstacleRepulsion` field's barrier, 0 without one; a
+            value given must equal that barrier's.
+        self_rho0: Forbidden distance for self-collision pairs [m]. None (the default)
+            takes it from the :class:`SelfCollisionRepulsion` field's barrier, 0 without
+            one; a value given must equal that barrier's.
         full_hessian: Add the arm-curvature term to eq. 3's Hessian.
         goal_fields: Further goal terms besides the position attraction (an
             orientation goal); they always contribute, like the attraction.
+
+    Raises:
+        InputError: When the parts disagree (see :func:`newtonapf.checks.check_problem`).
     """
 
     def __init__(
@@ -38,8 +67,8 @@ class Problem:
         world: World,
         attraction: PositionAttraction,
         fields: list[Field],
-        rho0: float,
-        self_rho0: float = 0.0,
+        rho0: float | None = None,
+        self_rho0: float | None = None,
         full_hessian: bool = False,
         goal_fields: tuple[Field, ...] = (),
     ) -> None:
@@ -48,8 +77,10 @@ class Problem:
         self.attraction = attraction
         self.goal_fields = [attraction, *goal_fields]
         self.fields = [*self.goal_fields, *fields]
-        self.rho0 = real(rho0, "Problem.rho0", "m", ge=0)
-        self.self_rho0 = real(self_rho0, "Problem.self_rho0", "m", ge=0)
+        self.rho0 = real(_pole(fields, ObstacleRepulsion, rho0, "rho0"), "Problem.rho0", "m",
+                         ge=0)
+        self.self_rho0 = real(_pole(fields, SelfCollisionRepulsion, self_rho0, "self_rho0"),
+                              "Problem.self_rho0", "m", ge=0)
         self.full_hessian = full_hessian
         # Pairs near a forbidden zone need exact distances even with no field asking
         # for them: a broad-phase lower bound must never raise a false alarm.
@@ -62,6 +93,12 @@ class Problem:
         limit_poles = [f.barrier.rho0 for f in self.fields if isinstance(f, JointLimitRepulsion)]
         self.joint_rho0: float | None = max(limit_poles) if limit_poles else None
         check_problem(self)
+        if robot.has_limits and not limit_poles:
+            warnings.warn(JointLimitWarning(
+                "the robot has joint limits but the problem has no JointLimitRepulsion: "
+                "steps stop at a limit and a run may stall against one; add "
+                "JointLimitRepulsion(Barrier(0.0, 0.15, k), robot.lower, robot.upper)"
+            ), stacklevel=2)
         self._kernel = compile_problem(self)
 
     @property

@@ -8,8 +8,11 @@ available as ``"erd:<name>"`` (it is not a dependency of newtonapf).
 from __future__ import annotations
 
 import importlib
+import math
 from importlib import resources
 from types import ModuleType
+
+import numpy as np
 
 from newtonapf.errors import InputError, UnknownNameError
 from newtonapf.kinematics.pinocchio_robot import REVOLUTE, PinocchioRobot, pin
@@ -37,7 +40,31 @@ DEFAULT_ALLOWED = {
     ),
 }
 
+HOME = {
+    "iiwa14": (0.0, math.pi / 6, 0.0, -math.pi / 2, 0.0, math.pi / 3, 0.0),
+    "panda": (0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4),
+}
+"""Home pose of each shipped robot [rad]: elbow bent, flange pointing down (a scene's
+``q0 = "home"``)."""
+
 ERD_PREFIX = "erd:"
+
+
+def home(name: str) -> np.ndarray:
+    """The home pose of a shipped robot, clear of itself and within its limits.
+
+    Args:
+        name: One of :data:`SHIPPED`.
+
+    Returns:
+        (nq,) joint angles [rad], a new array.
+
+    Raises:
+        UnknownNameError: When ``name`` is not a shipped robot.
+    """
+    if name not in HOME:
+        raise UnknownNameError("robot.name", name, HOME)
+    return np.array(HOME[name], dtype=float)
 
 
 def _erd() -> ModuleType | None:
@@ -127,4 +154,13 @@ def load_robot(name: str, ee_frame: str | None = None) -> PinocchioRobot:
     raise UnknownNameError("robot.name", name, available())
 
 
-__all__ = ["DEFAULT_ALLOWED", "DEFAULT_EE", "SHIPPED", "available", "load_robot", "urdf_path"]
+__all__ = [
+    "DEFAULT_ALLOWED",
+    "DEFAULT_EE",
+    "HOME",
+    "SHIPPED",
+    "available",
+    "home",
+    "load_robot",
+    "urdf_path",
+]

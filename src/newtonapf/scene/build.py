@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +25,7 @@ import numpy as np
 from newtonapf import checks
 from newtonapf.control.motion import WorldMotion
 from newtonapf.defaults import default_k_rep
-from newtonapf.errors import InputError, UnknownNameError, keyed
+from newtonapf.errors import InputError, JointLimitWarning, UnknownNameError, keyed
 from newtonapf.fields.attraction import PositionAttraction
 from newtonapf.fields.barrier import Barrier
 from newtonapf.fields.field import Field
@@ -338,7 +339,9 @@ def build_problem(
     repulsion = field["repulsion"]
     self_cfg, jl_cfg = field["self_collision"], field["joint_limits"]
     world = World(robot, obstacles, self_collision=self_cfg["enabled"])
-    with keyed(KEYS):
+    with keyed(KEYS), warnings.catch_warnings():
+        if not jl_cfg["enabled"]:  # the scene said so: no need to warn
+            warnings.simplefilter("ignore", JointLimitWarning)
         fields: list[Field] = [
             ObstacleRepulsion(
                 Barrier(field["rho0"], field["rho1"], field["k_rep"], repulsion, name="field")

@@ -48,12 +48,6 @@ from newtonapf.scene.build import (
 
 EXTRA = "pip install 'newtonapf[spatial]'"
 
-HOME = {
-    "iiwa14": (0.0, math.pi / 6, 0.0, -math.pi / 2, 0.0, math.pi / 3, 0.0),
-    "panda": (0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4),
-}
-"""``q0 = "home"`` of each shipped model [rad]: elbow bent, flange pointing down."""
-
 URDF_KEYS = ("type", "model", "urdf", "package_dirs", "q0", "ee_frame", "allowed_collisions")
 CHAIN_KEYS = (
     "type", "links", "link_length", "link_radius", "base", "base_orientation", "joint_limit",
@@ -222,7 +216,7 @@ def _build_urdf(t: Mapping[str, Any], key: str, directory: Path, source: str) ->
                 robots.urdf_path(name), ee_frame=robots.DEFAULT_EE[name],
                 allowed_pairs=defaults,
             )
-            named = {"home": HOME[name]}
+            named = {"home": robots.home(name)}
         else:
             robot = robots.load_robot(name)
         config["model"] = name
@@ -493,7 +487,6 @@ register_obstacle_type("halfspace", build_halfspaces)
 register_obstacle_type("mesh", build_meshes)
 
 __all__ = [
-    "HOME",
     "build_boxes",
     "build_capsules",
     "build_chain",

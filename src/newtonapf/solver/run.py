@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from newtonapf.checks import check_goal_reachable
 from newtonapf.errors import InputError, UnknownNameError
 from newtonapf.interrupts import is_interrupt
 from newtonapf.problem import Evaluation, Problem
@@ -232,6 +233,7 @@ def solve(
     q0: np.ndarray,
     settings: SolverSettings | None = None,
     progress: Progress | None = None,
+    check_goal: bool = True,
 ) -> PlanResult:
     """Minimise the potential from ``q0`` with the chosen method and step policy.
 
@@ -245,15 +247,24 @@ def solve(
         settings: Solver settings; defaults when None.
         progress: Optional callback, given a :class:`ProgressReport` after the first
             iteration, then at most every :data:`PROGRESS_PERIOD` seconds, and at the end.
+        check_goal: Refuse a goal that is provably out of reach before solving, as the
+            scene loader does (the default). False solves anyway: the run goes as near
+            as it can and ends by a stop rule (``stagnation``, ``max_iterations``).
 
     Returns:
         The recorded run. It never contains a NaN and never a configuration inside a
         forbidden zone or outside a joint limit.
 
     Raises:
+        UnreachableGoalError: When the goal is provably out of reach (beyond the arm's
+            reach, or so near an obstacle that the goal frame's link would be inside its
+            forbidden zone; see :func:`newtonapf.checks.check_goal_reachable`), before
+            anything is solved.
         CollisionAtStartError: When ``q0`` is already inside a forbidden zone.
     """
     s = settings or SolverSettings()
+    if check_goal:
+        check_goal_reachable(problem, s.tolerance)
     ev = problem.check_start(q0)
     stepper = make_stepper(problem, s)
     rec = Recorder()

@@ -76,10 +76,10 @@ def robot_model(name: str) -> Any:
 
 
 def home(name: str) -> np.ndarray:
-    """(7,) the model's ``"home"`` pose [rad]."""
-    from newtonapf.scene.spatial import HOME
+    """(7,) the model's ``"home"`` pose [rad] (:func:`newtonapf.robots.home`)."""
+    from newtonapf.robots import home as robot_home
 
-    return np.array(HOME[name], dtype=float)
+    return robot_home(name)
 
 
 def self_clear(robot: Any, state: Any, rho0: float) -> bool:
