@@ -74,7 +74,8 @@ def test_a_network_host_says_anyone_there_can_control_the_scene(capsys):
         code = main(["view", CROSSING, "--host", "0.0.0.0", "--port", str(s.getsockname()[1])])
     err = capsys.readouterr().err
     assert code == 2
-    assert "anyone" in err and "control" in err
+    assert ("newtonapf: warning: serving on 0.0.0.0, not on loopback: anyone who can reach "
+            "it can see the scene, move its obstacles and its goal, and start plans") in err
 
 
 @pytest.mark.parametrize(("host", "loop"), [("127.0.0.1", True), ("localhost", True),

@@ -19,11 +19,15 @@ from newtonapf.viewer.geometry import Camera, bounds, frame_camera, quat_from_ma
 from newtonapf.viewer.live import LiveLoop, influence_distance
 from newtonapf.viewer.panel import LivePanel
 from newtonapf.viewer.replay import Trajectory, read_trajectory
-from newtonapf.viewer.screenshot import capture
+from newtonapf.viewer.screenshot import capture, check_available
 from newtonapf.viewer.server import is_loopback, start_server, url
 
 PANEL_RATE = 10.0
 """Panel text updates per second [Hz]."""
+
+NETWORK_WARNING = ("serving on {host}, not on loopback: anyone who can reach it can see the "
+                   "scene, move its obstacles and its goal, and start plans")
+"""What ``view`` says on stderr when ``--host`` is not a loopback address."""
 
 
 def _obstacle_shapes(scene: Scene) -> list:
@@ -289,11 +293,12 @@ def run_view(
         out = Path(screenshot)
         if out.is_dir() or not out.parent.is_dir():
             raise InputError("--screenshot", f"{out}: not a file in an existing folder")
+        check_available()  # before the scene is loaded and the server started
     scene = load_scene(scene_path)
     traj = read_trajectory(trajectory, scene.problem.nq) if trajectory is not None else None
     if not is_loopback(host):
-        print(f"newtonapf: serving on {host}: anyone who can reach this machine on that "
-              "network can see and control the scene", file=sys.stderr, flush=True)
+        print(f"newtonapf: warning: {NETWORK_WARNING.format(host=host)}", file=sys.stderr,
+              flush=True)
     if traj is not None:
         viewer: _Viewer = ReplayViewer(scene, traj, host, port, fps)
     else:

@@ -57,6 +57,28 @@ def open_page(browser, url: str, width: int = 1280, height: int = 800):
     return page
 
 
+def check_available() -> str:
+    """Refuse ``--screenshot`` before anything starts when it cannot work.
+
+    Returns:
+        The Chromium binary that will be used.
+
+    Raises:
+        InputError: Without playwright's Python client (the ``viewer`` extra installs
+            it) or without a system Chromium.
+    """
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        raise InputError("--screenshot", "needs playwright: pip install 'newtonapf[viewer]' "
+                         "(never 'playwright install': the system chromium is used)") from None
+    exe = find_chromium()
+    if exe is None:
+        raise InputError("--screenshot", "needs Chromium: apt-get install -y chromium "
+                         "(or set NEWTONAPF_CHROMIUM to its path)")
+    return exe
+
+
 def capture(
     url: str,
     out: str | os.PathLike[str],
@@ -82,13 +104,11 @@ def capture(
     Raises:
         InputError: Without playwright or Chromium, or when the page never connects.
     """
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        raise InputError("--screenshot", "needs playwright: pip install playwright "
-                         "(never 'playwright install': the system chromium is used)") from None
+    exe = check_available()
+    from playwright.sync_api import sync_playwright
+
     with sync_playwright() as pw:
-        browser = launch(pw)
+        browser = launch(pw, exe)
         try:
             page = open_page(browser, url, width, height)
             end = time.monotonic() + timeout
