@@ -4,6 +4,8 @@ Quick mode caps each run at 300 iterations, so the numbers are not the reproduct
 the tests check the outputs and the invariants that hold for any run.
 """
 
+import contextlib
+import io
 import json
 
 import pytest
@@ -21,11 +23,32 @@ SUMMARY_KEYS = {"converged", "reason", "iterations", "final_error", "min_clearan
                 "min_clearance_last_link", "seconds_per_iteration", "joint1_sign_flips"}
 
 
+PRINTED: dict = {}
+"""What the command printed on stdout, by output folder."""
+
+
 @pytest.fixture(scope="module")
 def out(tmp_path_factory):
     d = tmp_path_factory.mktemp("reproduction")
-    assert main(["reproduce", "--quick", "--out", str(d)]) == 0
+    with contextlib.redirect_stdout(io.StringIO()) as stdout:
+        assert main(["reproduce", "--quick", "--out", str(d)]) == 0
+    PRINTED[d] = stdout.getvalue()
     return d
+
+
+def test_quick_prints_each_row_and_what_it_wrote_like_the_full_run(out):
+    lines = PRINTED[out].splitlines()
+    assert lines[0].startswith("reproduce --quick: the paper's Tests 1 and 2, every run "
+                               "capped at 300 iterations")
+    r = json.loads((out / "results.json").read_text())
+    rows = [ln for ln in lines if ln.startswith("  test")]
+    assert len(rows) == sum(len(t) for t in r.values())
+    for test, runs in r.items():
+        for label, s in runs.items():
+            row = next(ln for ln in rows if ln.split()[:2] == [test, label])
+            assert f"({s['reason']}) after {s['iterations']} iterations" in row
+    assert lines[-1] == (f"wrote {out}: results.json, table2.md, table4.md, "
+                         "test2_side_by_side.gif and 9 figures")
 
 
 def test_results_json_has_the_promised_shape(out):

@@ -453,6 +453,9 @@ def cmd_reproduce(args: argparse.Namespace, signals: _Signals) -> int:
         out = run(args.out, args.quick, say)
     if signals.received is not None:
         raise KeyboardInterrupt
+    if isinstance(out, dict):  # the results: printed like plan's summary, quick or not
+        report = _optional("newtonapf.reproduce", "report_lines", "reproduce")
+        print("\n".join(report(out, args.out, args.quick)), flush=True)
     return out if isinstance(out, int) and not isinstance(out, bool) else 0
 
 

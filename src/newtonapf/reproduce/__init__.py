@@ -16,7 +16,7 @@ from typing import Any
 from newtonapf.reproduce import config
 from newtonapf.reproduce.runs import Run, run_row
 
-__all__ = ["collect", "results_table", "rounded", "run"]
+__all__ = ["collect", "report_lines", "results_table", "rounded", "run"]
 
 SIGNIFICANT_DIGITS = 12
 """Significant digits of every float written to ``results.json``."""
@@ -94,6 +94,37 @@ def _alphas(rows: Mapping[str, Run]) -> float | dict[str, float]:
     alphas = {m: r.settings.alpha for m, r in rows.items() if r.settings.step == "paper"}
     values = set(alphas.values())
     return values.pop() if len(values) == 1 else alphas
+
+
+def report_lines(results: Mapping[str, Mapping[str, Mapping[str, Any]]], out_dir: Path | str,
+                 quick: bool = False) -> list[str]:
+    """What ``newtonapf reproduce`` prints when it is done: each row's outcome, the files.
+
+    Args:
+        results: The ``results.json`` content (:func:`results_table`).
+        out_dir: Where the files were written.
+        quick: Whether the runs were capped (``--quick``): said first, since the numbers
+            are then not the reproduction's.
+    """
+    if quick:
+        lines = [f"reproduce --quick: the paper's Tests 1 and 2, every run capped at "
+                 f"{config.QUICK_ITERATIONS} iterations; these are not the reproduction's numbers"]
+    else:
+        lines = ["reproduce: the paper's Tests 1 and 2, one run per row of its Tables 2 and 4"]
+    for test, rows in results.items():
+        for label, s in rows.items():
+            state = "reached the goal" if s["converged"] else "did not reach the goal"
+            clearance = s.get("min_clearance")
+            shown = "n/a" if clearance is None else f"{1e3 * clearance:.1f} mm"
+            lines.append(f"  {test} {label:<12} {state} ({s['reason']}) after "
+                         f"{s['iterations']} iterations, final error {s['final_error']:.3g} m, "
+                         f"min clearance {shown}")
+    out = Path(out_dir)
+    files = sorted(p.name for p in out.iterdir() if p.is_file()) if out.is_dir() else []
+    figures = [f for f in files if f.endswith(".png")]
+    others = [f for f in files if not f.endswith(".png")]
+    lines.append(f"wrote {out}: {', '.join(others)} and {len(figures)} figures")
+    return lines
 
 
 def run(
