@@ -19,7 +19,14 @@ from hypothesis import strategies as st
 from scipy.stats import binomtest
 
 from newtonapf.bench import plots
-from newtonapf.bench.report import GroupStats, group_stats, summary_markdown
+from newtonapf.bench.report import (
+    GroupStats,
+    group_stats,
+    outcome,
+    outcome_counts,
+    outcome_text,
+    summary_markdown,
+)
 from newtonapf.bench.stats import percentile, wilson_interval
 from newtonapf.errors import InputError
 
@@ -307,9 +314,19 @@ def test_summary_has_one_row_per_group_with_its_success_text(rows_tally):
             assert float(cells[5]) == pytest.approx(np.percentile(t["iterations"], 50))
         assert float(cells[8]) == pytest.approx(1e3 * min(t["clearance"]), abs=0.05)
         assert cells[10] == str(t["violations"])
-        expected = ", ".join(f"{s} {n}" for s, n in sorted(t["failures"].items())) or "none"
-        assert cells[11] == expected
-    assert "10 scenes x 2 variants x 4 grid points = 80 runs." in text
+        failed = sum(t["failures"].values())
+        # Missed: ran to their end without success; they are what the reasons list adds
+        # to the failed ones, so the table never says "none" above a list of reasons.
+        assert cells[11] == str(t["runs"] - t["successes"] - failed)
+        assert int(cells[11]) + failed == sum(t["reasons"].values())
+        by_status = ", ".join(f"{s} {n}" for s, n in sorted(t["failures"].items()))
+        assert cells[12] == (f"{failed} ({by_status})" if failed else "0")
+    header = next(ln for ln in text.splitlines() if ln.startswith("| Variant"))
+    assert header.endswith("| Violations | Missed | Failed |")
+    reached = sum(t["successes"] for t in tally.values())
+    failed = sum(sum(t["failures"].values()) for t in tally.values())
+    assert (f"10 scenes x 2 variants x 4 grid points = 80 runs: {reached} reached the goal, "
+            f"{80 - reached - failed} missed it, {failed} failed.") in text
     assert "5 in total; 3 of 10 scenes" in text
     assert "[s, wall]" in text
     assert "![iterations_cdf](iterations_cdf.png)" in text
@@ -339,7 +356,7 @@ def test_summary_says_when_runs_are_missing_and_scenes_were_limited(rows_tally):
                             count=1000, timeout=30.0, grid_keys=GRID_KEYS, redraws=0,
                             scenes_redrawn=0)
     assert "10 scenes (of the suite's 1000)" in text
-    assert "= 80 runs expected, 79 recorded." in text
+    assert "= 80 runs expected, 79 recorded: " in text
     assert len(_table(text)) == len(SUCCESSES)
 
 
@@ -497,3 +514,35 @@ def test_clearances_drop_holes_and_infinities():
     rows = [_row(0, 0, 0, min_clearance=0.01), _row(1, 0, 0, min_clearance=math.inf),
             _row(2, 0, 0, min_clearance=None), _row(3, 0, 0, min_clearance=-0.002)]
     np.testing.assert_array_equal(plots.clearance_values(rows)["newton"], [0.01, -0.002])
+
+
+def test_every_run_has_one_outcome_and_the_counts_add_up(rows_tally):
+    rows, tally = rows_tally
+    counts = outcome_counts(rows)
+    assert sum(counts.values()) == len(rows)
+    assert counts["reached"] == sum(t["successes"] for t in tally.values())
+    assert counts["failed"] == sum(sum(t["failures"].values()) for t in tally.values())
+    assert counts["missed"] == sum(t["reasons"].get("stagnation", 0) for t in tally.values())
+    # A control run through a violation reached the goal but did not succeed: missed.
+    assert outcome({"status": "ok", "success": False, "reason": "goal"}) == "missed"
+    assert outcome({"status": "timeout", "success": None}) == "failed"
+    assert outcome({"status": "ok", "success": True}) == "reached"
+    assert outcome_text(counts) == (f"{counts['reached']} reached the goal, "
+                                    f"{counts['missed']} missed it, {counts['failed']} failed")
+
+
+def test_the_progress_counts_each_outcome(rows_tally):
+    import io
+
+    from newtonapf.bench.display import SweepProgress
+
+    rows, _ = rows_tally
+    stream = io.StringIO()
+    with SweepProgress(True, "t", stream=stream, interval=0.0) as progress:
+        progress.start(len(rows))
+        progress.rows(rows[:40])
+        progress.rows(rows[40:])
+    c = outcome_counts(rows)
+    assert progress.counts == c
+    assert (f"t: runs {len(rows)}/{len(rows)} (reached {c['reached']}, missed {c['missed']}, "
+            f"failed {c['failed']})") in stream.getvalue()

@@ -244,11 +244,17 @@ def test_bench_on_a_local_cluster_from_the_command_line(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr
     assert "a local cluster of 2 workers; dashboard: http://127.0.0.1:" in proc.stderr
-    assert "runs 6/6, failed 0" in proc.stderr
     assert "t: 6 runs (6 run now)" in proc.stdout
+    from newtonapf.bench.report import is_success
     from newtonapf.bench.table import read_parquet
 
     rows = read_parquet(out / "runs.parquet")
+    # Every run counted once, honestly: a run that stopped short of the goal is missed.
+    reached = sum(1 for r in rows if is_success(r))
+    failed = sum(1 for r in rows if r["status"] != "ok")
+    missed = len(rows) - reached - failed
+    assert f"runs 6/6 (reached {reached}, missed {missed}, failed {failed})" in proc.stderr
+    assert f"{reached} reached the goal, {missed} missed it, {failed} failed" in proc.stdout
     assert [r["id"] for r in rows] == [f"s{s:06d}-v{v}-g0" for s in range(3) for v in range(2)]
     assert {r["family"] for r in rows} == {"planar_random"} and {r["seed"] for r in rows} == {3}
     assert json.loads(rows[1]["overrides"]) == {"solver.method": "gd",

@@ -475,6 +475,7 @@ def cmd_bench(args: argparse.Namespace, signals: _Signals) -> int:
         interrupted (the rows so far are kept: rerun to resume).
     """
     from newtonapf.bench.display import SweepProgress
+    from newtonapf.bench.report import outcome_counts, outcome_text
     from newtonapf.bench.suite import load_suite
     from newtonapf.bench.sweep import run_suite
 
@@ -501,10 +502,9 @@ def cmd_bench(args: argparse.Namespace, signals: _Signals) -> int:
 
         result = run_suite(suite, out, workers=args.workers, scheduler=args.scheduler,
                            limit=args.limit, on_start=start, on_rows=progress.rows)
-    failed = sum(1 for r in result.rows if r.get("status") != "ok")
-    ok = sum(1 for r in result.rows if r.get("success"))
-    print(f"{suite.name}: {len(result.rows)} runs ({result.ran} run now), {ok} reached the goal, "
-          f"{failed} failed; wrote {out / 'runs.parquet'} and {out / 'summary.md'}")
+    counts = outcome_text(outcome_counts(result.rows))
+    print(f"{suite.name}: {len(result.rows)} runs ({result.ran} run now): {counts}; wrote "
+          f"{out / 'runs.parquet'} and {out / 'summary.md'}")
     return 0
 
 

@@ -1,4 +1,4 @@
-"""A sweep's progress on stderr: runs done, failures and the time left.
+"""A sweep's progress on stderr: runs done, how they ended, and the time left.
 
 On a terminal it is a live rich bar; elsewhere (``--progress`` into a log) plain lines,
 at most one per ``interval`` seconds, and a last one when the sweep ends.
@@ -21,6 +21,8 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
+from newtonapf.bench.report import OUTCOMES, outcome
+
 
 class SweepProgress:
     """Counts finished rows; pass :meth:`rows` as ``run_suite``'s ``on_rows``.
@@ -36,7 +38,9 @@ class SweepProgress:
                  interval: float = 5.0) -> None:
         self.enabled, self.label, self.interval = enabled, label, interval
         self.console = Console(file=stream or sys.stderr, highlight=False)
-        self.total = self.done = self.failed = 0
+        self.total = self.done = 0
+        self.counts = dict.fromkeys(OUTCOMES, 0)
+        """Finished runs per outcome: reached, missed, failed (see :func:`outcome`)."""
         self._bar: Progress | None = None
         self._task: Any = None
         self._t0 = time.monotonic()
@@ -48,30 +52,38 @@ class SweepProgress:
         if self.enabled and self.console.is_terminal and total:
             self._bar = Progress(
                 TextColumn(self.label), BarColumn(bar_width=30), MofNCompleteColumn(),
-                TextColumn("failed {task.fields[failed]}"), TimeElapsedColumn(),
+                TextColumn("reached {task.fields[reached]}, missed {task.fields[missed]}, "
+                           "failed {task.fields[failed]}"), TimeElapsedColumn(),
                 TextColumn("ETA"), TimeRemainingColumn(), console=self.console,
                 transient=True,
             )
             self._bar.start()
-            self._task = self._bar.add_task(self.label, total=total, failed=0)
+            self._task = self._bar.add_task(self.label, total=total, **self.counts)
 
     def rows(self, rows: list[dict[str, Any]]) -> None:
         """Count a batch of finished rows."""
         self.done += len(rows)
-        self.failed += sum(1 for r in rows if r.get("status") != "ok")
+        for r in rows:
+            self.counts[outcome(r)] += 1
         if self._bar is not None:
-            self._bar.update(self._task, completed=self.done, failed=self.failed)
+            self._bar.update(self._task, completed=self.done, **self.counts)
         elif self.enabled and time.monotonic() - self._last >= self.interval:
             self._last = time.monotonic()
             self.line(self.status())
 
+    @property
+    def failed(self) -> int:
+        """Runs that failed (a status other than ``ok``)."""
+        return self.counts["failed"]
+
     def status(self) -> str:
-        """``runs 120/3000, failed 2, 35 s, ETA 14 min``."""
+        """``runs 120/3000 (reached 80, missed 38, failed 2), 35 s, ETA 14 min``."""
         elapsed = time.monotonic() - self._t0
         left = (elapsed / self.done * (self.total - self.done)) if self.done else float("nan")
         eta = f"{left / 60:.1f} min" if left == left else "-"
-        return (f"{self.label}: runs {self.done}/{self.total}, failed {self.failed}, "
-                f"{elapsed:.0f} s, ETA {eta}")
+        c = self.counts
+        return (f"{self.label}: runs {self.done}/{self.total} (reached {c['reached']}, "
+                f"missed {c['missed']}, failed {c['failed']}), {elapsed:.0f} s, ETA {eta}")
 
     def line(self, text: str) -> None:
         """One line of text, above the bar."""

@@ -15,7 +15,11 @@ What the numbers mean, since a reader of the table cannot ask:
 - *min clearance*: ``rho - rho0`` [m] over every run that reports one (a failed run that
   still measured it counts: a violation is a violation);
 - *violations*: summed; a plan run counts 1 when its min clearance is below 0, a control
-  run counts its ticks inside ``rho0``.
+  run counts its ticks inside ``rho0``;
+- every run is one of three outcomes (:func:`outcome`): *reached* (a success), *missed*
+  (it ran to its end without success: a stop reason such as ``stagnation``, or the goal
+  reached through a violation) or *failed* (the run itself failed: ``error``,
+  ``timeout``, ``nan``, ``refused``).
 """
 
 from __future__ import annotations
@@ -60,9 +64,10 @@ class GroupStats:
         min_clearance: Smallest ``rho - rho0`` over the runs that report it [m].
         min_clearance_p50: Median of the runs' min clearances [m].
         violations: Sum of the runs' ``violations``.
-        failures: Status -> number of runs, for every status other than ``"ok"``.
+        failures: Status -> number of runs, for every status other than ``"ok"``: the
+            runs that failed.
         reasons: Failure reason -> number of unsuccessful runs (see
-            :func:`failure_reason`).
+            :func:`failure_reason`), missed and failed alike.
     """
 
     variant: int
@@ -85,6 +90,16 @@ class GroupStats:
     reasons: dict[str, int]
 
     @property
+    def failed(self) -> int:
+        """Runs that failed (any status but ``"ok"``)."""
+        return sum(self.failures.values())
+
+    @property
+    def missed(self) -> int:
+        """Runs that ran to their end without success."""
+        return self.runs - self.successes - self.failed
+
+    @property
     def name(self) -> str:
         """The label with the grid point, e.g. ``newton @ field.rho1=0.1``."""
         if not self.grid:
@@ -100,6 +115,30 @@ def is_success(row: Row) -> bool:
     """Whether a run succeeded: its ``success`` cell is true (None and NaN are not)."""
     value = row.get("success")
     return not is_missing(value) and bool(value)
+
+
+OUTCOMES = ("reached", "missed", "failed")
+"""The outcomes of a run, as every report counts them."""
+
+
+def outcome(row: Row) -> str:
+    """``reached`` (a success), ``failed`` (a status other than ``ok``) or ``missed``."""
+    if is_success(row):
+        return "reached"
+    status = row.get("status")
+    return "failed" if status is not None and status != "ok" else "missed"
+
+
+def outcome_counts(rows: Iterable[Row]) -> dict[str, int]:
+    """Runs per outcome, every one of :data:`OUTCOMES` present (0 when none)."""
+    counts = Counter(outcome(r) for r in rows)
+    return {k: counts.get(k, 0) for k in OUTCOMES}
+
+
+def outcome_text(counts: Mapping[str, int]) -> str:
+    """``9 reached the goal, 51 missed it, 0 failed``."""
+    return (f"{counts['reached']} reached the goal, {counts['missed']} missed it, "
+            f"{counts['failed']} failed")
 
 
 def failure_reason(row: Row) -> str | None:
@@ -289,8 +328,11 @@ def _millimetres(value: float | None) -> str:
 
 
 def _failures(failures: Mapping[str, int]) -> str:
-    """``error 2, timeout 1``, or ``none``."""
-    return ", ".join(f"{status} {n}" for status, n in failures.items()) or "none"
+    """``3 (error 2, timeout 1)``, or ``0``."""
+    if not failures:
+        return "0"
+    by_status = ", ".join(f"{status} {n}" for status, n in failures.items())
+    return f"{sum(failures.values())} ({by_status})"
 
 
 def _cell(text: str) -> str:
@@ -320,18 +362,19 @@ def table_markdown(groups: Sequence[GroupStats], grid_keys: Sequence[str]) -> li
     header = [
         "Variant", *grid_keys, "Runs", "Success [95 % CI]", "Iterations p50",
         "Iterations p90", _time_header(bases), "Min clearance [mm]",
-        "Min clearance p50 [mm]", "Violations", "Failures",
+        "Min clearance p50 [mm]", "Violations", "Missed", "Failed",
     ]
     lines = [
         "| " + " | ".join(_cell(h) for h in header) + " |",
-        "|" + "|".join(["---"] * (1 + len(grid_keys)) + ["---:"] * 8 + ["---"]) + "|",
+        "|" + "|".join(["---"] * (1 + len(grid_keys)) + ["---:"] * 9 + ["---"]) + "|",
     ]
     for g in groups:
         cells = [
             g.label, *(format_value(g.grid.get(k)) for k in grid_keys), str(g.runs),
             success_text(g), _count(g.iterations_p50), _count(g.iterations_p90),
             _time_cell(g, mixed), _millimetres(g.min_clearance),
-            _millimetres(g.min_clearance_p50), str(g.violations), _failures(g.failures),
+            _millimetres(g.min_clearance_p50), str(g.violations), str(g.missed),
+            _failures(g.failures),
         ]
         lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
     return lines
@@ -348,12 +391,12 @@ def _time_note(bases: set[str]) -> str:
 
 
 def _reason_lines(groups: Sequence[GroupStats]) -> list[str]:
-    """One line per failure reason: its total count and its count per variant."""
+    """One line per reason a run did not succeed: its total and its count per variant."""
     totals: Counter[str] = Counter()
     for g in groups:
         totals.update(g.reasons)
     if not totals:
-        return ["No failures: every run succeeded."]
+        return ["Every run reached the goal."]
     lines = []
     for reason, total in sorted(totals.items(), key=lambda kv: (-kv[1], kv[0])):
         per_variant: Counter[str] = Counter()
@@ -421,7 +464,7 @@ def summary_markdown(
         f"# Benchmark `{suite_name}`",
         "",
         f"- Family `{family}`, seed {seed}, {timeout_text} time limit per run.",
-        f"- {shape} = {expected} runs{recorded}.",
+        f"- {shape} = {expected} runs{recorded}: {outcome_text(outcome_counts(rows))}.",
         f"- Redraws of refused scenes: {redraws} in total; "
         f"{scenes_redrawn} of {count} scenes needed at least one.",
     ]
@@ -441,9 +484,11 @@ def summary_markdown(
         f"{_time_note(bases)}. Min clearance is `rho - rho0` over the runs that report "
         "one; below 0 is inside the forbidden zone. Violations are summed: a plan run "
         "counts 1 when its min clearance is below 0, a control run its ticks inside "
-        "`rho0`.",
+        "`rho0`. Every run that did not succeed either missed (it ran to its end: a stop "
+        "reason below, or the goal reached through a violation) or failed (the run itself: "
+        "error, timeout, nan, refused).",
         "",
-        "## Failure reasons",
+        "## Why runs did not succeed",
         "",
         *_reason_lines(groups),
         "",
