@@ -35,8 +35,9 @@ def compile_problem(problem: Any) -> Any | None:
     """The compiled evaluator of ``problem``, or None for the reference path.
 
     The kernels are compiled (or loaded from the cache) here, by a warm-up call, never
-    inside the run loop; the first compilation in a process with a cold cache prints one
-    line on stderr.
+    inside the run loop. Each family (planar, spatial) is compiled the first time a
+    problem needs it, once for the install; compiling one (its cache cold, or stale
+    after an upgrade) prints one line on stderr that names it, once per process.
     """
     if backend_name() == "numpy":
         return None
@@ -52,27 +53,36 @@ def compile_problem(problem: Any) -> Any | None:
         _warm_linalg(linalg)
         return None
     kernel = cls(problem)
+    family = _FAMILIES.get(cls.__name__, cls.__name__)
     if not _warm(kernel) and not all(
         _cache.is_cached(k) for k in [*kernel.kernels(), *linalg.kernels()]
     ):
-        _cache.announce_compile()
+        _cache.announce_compile(family)
     kernel.warm_up()
-    _warm_linalg(linalg)
+    _warm_linalg(linalg, family)  # compiled with the family: its notice says it already
     _WARM.add(type(kernel))
     return kernel
 
 
-def _warm_linalg(linalg: Any) -> None:
-    """Compile or load the Newton direction's kernels once per process, outside any timing."""
+def _warm_linalg(linalg: Any, family: str = "Newton direction") -> None:
+    """Compile or load the Newton direction's kernels once per process, outside any timing.
+
+    Args:
+        linalg: The module :mod:`newtonapf.kernels.linalg`.
+        family: The family whose notice covers them, when they are compiled with one.
+    """
     if "linalg" in _WARM_NAMES:
         return
     if not all(_cache.is_cached(k) for k in linalg.kernels()):
-        _cache.announce_compile()  # once per process: silent if a kernel already said it
+        _cache.announce_compile(family)
     linalg.warm_up()
     _WARM_NAMES.add("linalg")
 
 
 _WARM_NAMES: set[str] = set()
+
+_FAMILIES = {"PlanarKernel": "planar", "SpatialKernel": "spatial"}
+"""The kernel family of each evaluator, as the compile notice names it."""
 
 
 _WARM: set[type] = set()

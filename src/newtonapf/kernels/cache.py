@@ -70,31 +70,40 @@ def cache_location() -> str:
 
 
 def is_cached(dispatcher: object) -> bool:
-    """Whether a cached njit function has an index file on disk (compiled before).
+    """Whether a cached njit function has fresh machine code on disk (compiled before).
 
-    Uses numba's cache object; any surprise in its layout counts as cached, so the
-    worst case is a missing notice, never a spurious one.
+    Fresh: numba's index file exists, was written by this numba version and for this
+    source; an index left by an older source (an upgrade, an edit) is stale, and numba
+    compiles again. Uses numba's cache object; any surprise in its layout counts as
+    cached, so the worst case is a missing notice, never a spurious one.
     """
     try:
-        cache = dispatcher._cache  # type: ignore[attr-defined]
-        index = cache._cache_file._index_path
+        load_index = dispatcher._cache._cache_file._load_index  # type: ignore[attr-defined]
     except AttributeError:
         return True
-    return os.path.exists(index)
+    try:
+        return bool(load_index())
+    except Exception:  # noqa: BLE001 - an unreadable index: numba recompiles, say so
+        return False
 
 
-_announced = False
+_announced: set[str] = set()
 
 
-def announce_compile() -> None:
-    """Print, once per process, that the kernels are being compiled."""
-    global _announced
-    if _announced:
+def announce_compile(family: str) -> None:
+    """Print, once per process and kernel family, that the family is being compiled.
+
+    Args:
+        family: What is compiled, e.g. ``"planar"``, ``"spatial"``: each family is
+            compiled the first time a problem needs it, once for the install.
+    """
+    if family in _announced:
         return
-    _announced = True
+    _announced.add(family)
     print(
-        "newtonapf: compiling the numba kernels (once; up to a minute or two); later runs load "
-        f"them from {cache_location()}",
+        f"newtonapf: compiling the {family} kernels, once for this install (up to a minute "
+        f"or two; each kind of robot compiles its own on first use); later runs load them "
+        f"from {cache_location()}",
         file=sys.stderr,
         flush=True,
     )
