@@ -60,8 +60,15 @@ def _png(path: Path, min_side: int = 300) -> tuple[int, int]:
     return w, h
 
 
-def test_scene_geometry_reads_the_problem(scene):
-    np.testing.assert_allclose(scene.obstacles, OBSTACLES)
+def test_scene_geometry_reads_the_problem(scene, problem):
+    # The obstacles are the world's own shapes (geometry.shapes), not a copy of its arrays.
+    shapes = problem.world.obstacles[0].shapes()
+    assert len(scene.obstacles) == len(shapes) == 10
+    for drawn, own in zip(scene.obstacles, shapes, strict=True):
+        assert type(drawn) is type(own)
+        np.testing.assert_array_equal(drawn.center, own.center)
+        assert drawn.radius == own.radius
+    np.testing.assert_allclose(scene.centers, OBSTACLES)
     np.testing.assert_allclose(scene.goal, GOAL)
     assert scene.rho0 == 0.03 and scene.rho1 == 0.13
     np.testing.assert_array_equal(scene.radii, np.zeros(10))

@@ -40,17 +40,13 @@ from newtonapf.fields.repulsion import ObstacleRepulsion
 
 # The house style (fonts, grid) of the paper's figures, kept in one place.
 from newtonapf.figstyle import HOUSE_STYLE
-from newtonapf.geometry.obstacles import ObstacleSet, Spheres
-from newtonapf.kinematics.base import Robot, RobotState
+from newtonapf.geometry.obstacles import ObstacleSet
+from newtonapf.geometry.shapes import Box, Capsule, HalfSpace, Mesh, Shape, Sphere
+from newtonapf.kinematics.base import Robot
 from newtonapf.kinematics.planar import PlanarChain
 from newtonapf.problem import Problem
 from newtonapf.reproduce.figures import SceneGeometry, draw_scene, scene_legend, scene_limits
 from newtonapf.solver.run import PlanResult, SolverSettings
-
-try:  # 3-D obstacle kinds exist only with the ``spatial`` extra.
-    from newtonapf.geometry import coal_obstacles
-except ImportError:  # pragma: no cover - exercised only without the extra
-    coal_obstacles = None
 
 DPI = 110
 """Resolution of every PNG [dots per inch]."""
@@ -255,7 +251,7 @@ def _planar_configurations(
     ax = fig.add_subplot()
     lines = draw_scene(
         ax, geom.robot, qs, geom.obstacles, geom.goal, rho0=geom.rho0, rho1=geom.rho1,
-        tolerance=geom.tolerance, obstacle_radii=geom.radii, styles=styles,
+        tolerance=geom.tolerance, styles=styles,
         limits=scene_limits(geom, qs, points=result.p_ee),
     )
     (trace,) = ax.plot(*result.p_ee.T, ":", color="0.3", lw=0.9, label="End-effector path")
@@ -334,15 +330,15 @@ def capsule_surface(
     return pts[..., 0], pts[..., 1], pts[..., 2]
 
 
-def _add_spheres(group: Spheres, solids: _Solids) -> None:
-    """Spheres as surfaces, points (radius 0) as markers."""
-    for c, r in zip(group.centers, group.radii, strict=True):
-        if r > 0:
-            solids.surfaces.append(capsule_surface(c, c, float(r)))
-        else:
-            solids.points.append(c)
-        solids.extent.append(np.stack((c - r, c + r)))
-    solids.kind("Sphere" if np.any(group.radii > 0) else "Point obstacle")
+def _add_sphere(s: Sphere, solids: _Solids) -> None:
+    """A sphere as a surface, a point (radius 0) as a marker."""
+    c, r = s.center, s.radius
+    if r > 0:
+        solids.surfaces.append(capsule_surface(c, c, r))
+    else:
+        solids.points.append(c)
+    solids.extent.append(np.stack((c - r, c + r)))
+    solids.kind("Sphere" if r > 0 else "Point obstacle")
 
 
 _BOX_CORNERS = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
@@ -350,58 +346,53 @@ _BOX_FACES = ((0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 
 """Corner indices of the six faces of :data:`_BOX_CORNERS`, each in cyclic order."""
 
 
-def _add_boxes(group: Any, solids: _Solids) -> None:
-    """Boxes as their six faces."""
-    for c, h, r in zip(group.centers, group.half_extents, group.rotations, strict=True):
-        corners = (_BOX_CORNERS * h) @ r.T + c
-        solids.faces.extend(corners[list(f)] for f in _BOX_FACES)
-        solids.extent.append(corners)
+def _add_box(s: Box, solids: _Solids) -> None:
+    """A box as its six faces."""
+    corners = (_BOX_CORNERS * s.half_extents) @ s.rotation.T + s.center
+    solids.faces.extend(corners[list(f)] for f in _BOX_FACES)
+    solids.extent.append(corners)
     solids.kind("Box")
 
 
-def _add_capsules(group: Any, solids: _Solids) -> None:
-    """Capsule obstacles as surfaces."""
-    for a, b, r in zip(group.starts, group.ends, group.radii, strict=True):
-        solids.surfaces.append(capsule_surface(a, b, float(r)))
-        solids.extent.append(np.stack((a - r, a + r, b - r, b + r)))
+def _add_capsule(s: Capsule, solids: _Solids) -> None:
+    """A capsule obstacle as a surface."""
+    a, b, r = s.a, s.b, s.radius
+    solids.surfaces.append(capsule_surface(a, b, r))
+    solids.extent.append(np.stack((a - r, a + r, b - r, b + r)))
     solids.kind("Capsule")
 
 
-def _add_meshes(group: Any, solids: _Solids) -> None:
-    """Meshes as the triangles of their convex hulls, which is what the distances use."""
-    loader = coal_obstacles.coal.MeshLoader()
-    for k, path in enumerate(group.files):
+def _add_mesh(s: Mesh, solids: _Solids) -> None:
+    """A mesh as the triangles of its convex hull, which is what the distances use."""
+    try:
+        import coal  # the spatial extra, which every mesh obstacle needs
+
+        v = np.asarray(coal.MeshLoader().load(s.file, s.scale).vertices(), dtype=float)
+        simplices = ConvexHull(v).simplices
+    except (ImportError, ValueError, RuntimeError, QhullError):
+        solids.notes.append(f"Mesh {Path(s.file).name} not drawn")
+        return
+    w = v @ s.rotation.T + s.position
+    solids.faces.extend(w[t] for t in simplices)
+    solids.extent.append(w)
+    solids.kind("Mesh (convex hull)")
+
+
+_SOLIDS: dict[type, Callable[[Any, _Solids], None]] = {
+    Sphere: _add_sphere, Capsule: _add_capsule, Box: _add_box, Mesh: _add_mesh,
+}
+"""The drawer of each bounded shape (half-spaces are clipped to the view later)."""
+
+
+def _obstacle_shapes(groups: Sequence[ObstacleSet], solids: _Solids) -> list[Shape]:
+    """Every obstacle's shape (:meth:`ObstacleSet.shapes`); a group that has none is noted."""
+    out: list[Shape] = []
+    for group in groups:
         try:
-            v = np.asarray(loader.load(path, group.scale).vertices(), dtype=float)
-            simplices = ConvexHull(v).simplices
-        except (ValueError, RuntimeError, QhullError):
-            solids.notes.append(f"Mesh {Path(path).name} not drawn")
-            continue
-        w = v @ group.rotations[k].T + group.positions[k]
-        solids.faces.extend(w[s] for s in simplices)
-        solids.extent.append(w)
-        solids.kind("Mesh (convex hull)")
-
-
-def _solid_builders() -> dict[type, Callable[[Any, _Solids], None]]:
-    """Drawer of each bounded obstacle kind (half-spaces are clipped to the view later)."""
-    builders: dict[type, Callable[[Any, _Solids], None]] = {Spheres: _add_spheres}
-    if coal_obstacles is not None:
-        builders[coal_obstacles.Boxes] = _add_boxes
-        builders[coal_obstacles.Capsules] = _add_capsules
-        builders[coal_obstacles.Meshes] = _add_meshes
-    return builders
-
-
-def _half_spaces(groups: Sequence[ObstacleSet]) -> list[tuple[np.ndarray, float]]:
-    """(normal (3,), offset [m]) of every half-space obstacle."""
-    if coal_obstacles is None:
-        return []
-    return [
-        (n, float(d))
-        for g in groups if isinstance(g, coal_obstacles.HalfSpaces)
-        for n, d in zip(g.normals, g.offsets, strict=True)
-    ]
+            out += group.shapes()
+        except NotImplementedError:
+            solids.notes.append(f"{group.count} {type(group).__name__} not drawn")
+    return out
 
 
 def _plane_in_box(
@@ -443,12 +434,10 @@ def _bounds(parts: Sequence[np.ndarray], pad: float = 0.05) -> tuple[np.ndarray,
     return lo - margin, hi + margin
 
 
-def _link_extent(robot: Robot, states: Sequence[RobotState]) -> np.ndarray:
-    """(2 K L, 3) corners of each link capsule's axis, widened by its radius [m]."""
-    r = robot.radii[:, None]
-    return np.concatenate(
-        [np.concatenate((s.seg_a - r, s.seg_a + r, s.seg_b - r, s.seg_b + r)) for s in states]
-    )
+def _link_extent(arms: Sequence[Sequence[Capsule]]) -> np.ndarray:
+    """(4 K L, 3) ends of each link capsule's axis, widened by its radius [m]."""
+    return np.array([p + sign * c.radius for links in arms for c in links
+                     for p in (c.a, c.b) for sign in (-1.0, 1.0)])
 
 
 def _link_widths(radii: np.ndarray, width: float) -> np.ndarray:
@@ -495,17 +484,23 @@ def _draw_solids(ax: Axes3D, solids: _Solids) -> None:
         ax.plot(p[:, 0], p[:, 1], p[:, 2], "o", color=_OBSTACLE_COLOR, ms=3)
 
 
-def _draw_robot(ax: Axes3D, robot: Robot, states: Sequence[RobotState],
-                looks: Sequence[_Look]) -> None:
-    """The last configuration as light tubes to scale, then every one's link axes."""
-    for a, b, r in zip(states[-1].seg_a, states[-1].seg_b, robot.radii, strict=True):
-        ax.plot_surface(*capsule_surface(a, b, float(r), n=12), color=_END_COLOR, alpha=0.12,
-                        linewidth=0, shade=False, antialiased=False)
-    for state, look in zip(states, looks, strict=True):
-        segs = np.stack((state.seg_a, state.seg_b), axis=1)
+def _draw_robot(ax: Axes3D, arms: Sequence[Sequence[Capsule]], looks: Sequence[_Look]) -> None:
+    """The last configuration's link capsules as light tubes to scale, then every one's axes.
+
+    Args:
+        ax: The 3-D axes.
+        arms: Per configuration, its link capsules (:meth:`Robot.link_shapes`).
+        looks: Per configuration, how it is drawn.
+    """
+    for c in arms[-1]:
+        ax.plot_surface(*capsule_surface(c.a, c.b, c.radius, n=12), color=_END_COLOR,
+                        alpha=0.12, linewidth=0, shade=False, antialiased=False)
+    for links, look in zip(arms, looks, strict=True):
+        segs = np.array([(c.a, c.b) for c in links])
+        radii = np.array([c.radius for c in links])
         ax.add_collection3d(Line3DCollection(
             segs, colors=look.color, alpha=look.alpha, linestyles=look.style,
-            linewidths=_link_widths(robot.radii, look.width), capstyle="round",
+            linewidths=_link_widths(radii, look.width), capstyle="round",
         ))
 
 
@@ -533,20 +528,20 @@ def _spatial_configurations(problem: Problem, result: PlanResult, name: str) -> 
     """The 3-D figure: the same drawing from each of :data:`_VIEWS`."""
     robot = problem.robot
     idx = snapshot_indices(result)
-    states = [robot.state(q) for q in result.q[idx]]
+    arms = [robot.link_shapes(robot.state(q)) for q in result.q[idx]]
     looks = _snapshot_looks(idx)
     solids = _Solids()
-    builders = _solid_builders()
-    for group in problem.world.obstacles:
-        build = builders.get(type(group))
-        if build is not None:
-            build(group, solids)
-        elif not (coal_obstacles is not None and isinstance(group, coal_obstacles.HalfSpaces)):
-            solids.notes.append(f"{group.count} {type(group).__name__} not drawn")
+    planes = []
+    for shape in _obstacle_shapes(problem.world.obstacles, solids):
+        if isinstance(shape, HalfSpace):
+            planes.append((shape.normal, shape.offset))
+        elif type(shape) in _SOLIDS:
+            _SOLIDS[type(shape)](shape, solids)
+        else:
+            solids.notes.append(f"a {type(shape).__name__} not drawn")
     goal = np.asarray(problem.attraction.goal, dtype=float)
-    extent = [_link_extent(robot, states), result.p_ee, goal[None], *solids.extent]
+    extent = [_link_extent(arms), result.p_ee, goal[None], *solids.extent]
     lo, hi = _bounds(extent)
-    planes = _half_spaces(problem.world.obstacles)
     if planes:
         # Hold the plane point nearest the view's centre so that every plane crosses it.
         center = 0.5 * (lo + hi)
@@ -566,7 +561,7 @@ def _spatial_configurations(problem: Problem, result: PlanResult, name: str) -> 
         # Draw in the order added: the arm's axes stay visible inside the tubes.
         ax.computed_zorder = False
         _draw_solids(ax, solids)
-        _draw_robot(ax, robot, states, looks)
+        _draw_robot(ax, arms, looks)
         ax.plot(*result.p_ee.T, ":", color="0.3", lw=0.9)
         ax.plot(*goal[:, None], "*", color=_GOAL_COLOR, ms=10, zorder=10)
         for rotation in orientations:

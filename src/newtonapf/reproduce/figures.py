@@ -35,7 +35,7 @@ from PIL import Image
 from newtonapf.errors import InputError
 from newtonapf.fields.repulsion import ObstacleRepulsion
 from newtonapf.figstyle import DPI, figure, styled
-from newtonapf.geometry.obstacles import Spheres
+from newtonapf.geometry.shapes import Box, Capsule, HalfSpace, Mesh, Shape, Sphere
 from newtonapf.kinematics.planar import PlanarChain
 from newtonapf.problem import Problem
 from newtonapf.reproduce.phases import Phases, caption, phases
@@ -78,16 +78,19 @@ class SceneGeometry:
 
     Attributes:
         robot: The planar chain.
-        obstacles: (M, 2) obstacle centres [m].
+        obstacles: The obstacles' shapes (:meth:`ObstacleSet.shapes`), discs
+            (:class:`~newtonapf.geometry.shapes.Sphere`) in the plane. An (M, 2) array
+            of centres [m] is taken too, with ``radii``.
         goal: (2,) goal position [m].
         rho0: Forbidden distance around each obstacle [m].
         rho1: Influence distance of the repulsion [m]; None draws no influence circle.
         tolerance: Goal tolerance on ``|x_ef - x_goal|`` [m], drawn as the goal circle.
-        radii: (M,) obstacle radii [m]; None means points (radius 0).
+        radii: (M,) radii [m] of centres given as an array; None means points (radius 0).
+            Unused when ``obstacles`` are shapes.
     """
 
     robot: PlanarChain
-    obstacles: np.ndarray
+    obstacles: Sequence[Shape] | np.ndarray
     goal: np.ndarray
     rho0: float
     rho1: float | None = None
@@ -95,55 +98,81 @@ class SceneGeometry:
     radii: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        obstacles = np.atleast_2d(np.asarray(self.obstacles, dtype=float))
-        if obstacles.ndim != 2 or obstacles.shape[1] != 2:
-            raise InputError(
-                "figure.obstacles", f"must be (M, 2) centres [m], got {obstacles.shape}"
-            )
+        shapes = planar_shapes(self.obstacles, self.radii)
         goal = np.asarray(self.goal, dtype=float)
         if goal.shape != (2,):
             raise InputError("figure.goal", f"must be 2 numbers [m], got shape {goal.shape}")
-        radii = np.zeros(len(obstacles)) if self.radii is None else np.asarray(self.radii, float)
-        if radii.shape != (len(obstacles),):
-            raise InputError("figure.radii", f"must have {len(obstacles)} entries")
         if self.rho1 is not None and self.rho1 <= self.rho0:
             raise InputError("figure.rho1", f"must be greater than rho0 = {self.rho0}")
-        object.__setattr__(self, "obstacles", obstacles)
+        object.__setattr__(self, "obstacles", shapes)
         object.__setattr__(self, "goal", goal)
-        object.__setattr__(self, "radii", radii)
+        object.__setattr__(self, "radii", np.array([c.radius for c in shapes]))
+
+    @property
+    def centers(self) -> np.ndarray:
+        """(M, 2) the obstacles' centres [m]."""
+        return np.array([c.center for c in self.obstacles]).reshape(-1, 2)
 
     @classmethod
     def from_problem(cls, problem: Problem, tolerance: float = 0.02) -> SceneGeometry:
-        """The geometry of a planar problem whose obstacles are all :class:`Spheres`.
+        """The geometry of a planar problem, from its obstacles' shapes.
 
         Args:
             problem: A problem on a :class:`PlanarChain`.
             tolerance: Goal tolerance [m].
 
         Raises:
-            InputError: If the robot is not planar or an obstacle group is not spheres.
+            InputError: If the robot is not planar or an obstacle is not a disc.
         """
         if not isinstance(problem.robot, PlanarChain):
             raise InputError("figure.robot", "figures draw planar chains only")
-        groups = problem.world.obstacles
-        if not all(isinstance(g, Spheres) for g in groups):
-            raise InputError("figure.obstacles", "figures draw sphere (circle) obstacles only")
-        centers = np.concatenate([g.centers for g in groups]) if groups else np.zeros((0, 2))
-        radii = np.concatenate([g.radii for g in groups]) if groups else np.zeros(0)
+        shapes = [shape for group in problem.world.obstacles for shape in group.shapes()]
         rho1 = next(
             (f.barrier.rho1 for f in problem.fields if isinstance(f, ObstacleRepulsion)), None
         )
-        return cls(
-            problem.robot, centers, problem.attraction.goal, problem.rho0, rho1, tolerance, radii
-        )
+        return cls(problem.robot, shapes, problem.attraction.goal, problem.rho0, rho1, tolerance)
+
+
+def planar_shapes(
+    obstacles: Sequence[Shape] | np.ndarray, radii: np.ndarray | None = None
+) -> tuple[Sphere, ...]:
+    """Obstacles as the discs a planar figure draws.
+
+    Args:
+        obstacles: Shapes (:meth:`ObstacleSet.shapes`), or an (M, 2) array of centres [m].
+        radii: (M,) radii [m] of centres given as an array; None means points.
+
+    Raises:
+        InputError: On a shape that is not a 2-D disc, or a malformed array.
+    """
+    if isinstance(obstacles, np.ndarray) or (
+        len(obstacles) and not isinstance(obstacles[0], (Sphere, Capsule, Box, HalfSpace, Mesh))
+    ):
+        centers = np.atleast_2d(np.asarray(obstacles, dtype=float))
+        if centers.size == 0:
+            centers = centers.reshape(0, 2)
+        if centers.ndim != 2 or centers.shape[1] != 2:
+            raise InputError("figure.obstacles",
+                             f"must be (M, 2) centres [m], got {centers.shape}")
+        r = np.zeros(len(centers)) if radii is None else np.asarray(radii, dtype=float)
+        if r.shape != (len(centers),):
+            raise InputError("figure.radii", f"must have {len(centers)} entries")
+        return tuple(Sphere(c, float(ri)) for c, ri in zip(centers, r, strict=True))
+    out = tuple(obstacles)
+    for shape in out:
+        if not (isinstance(shape, Sphere) and shape.center.shape == (2,)):
+            raise InputError("figure.obstacles",
+                             f"planar figures draw discs only, got a {type(shape).__name__}")
+    return out
 
 
 # ---------------------------------------------------------------- configuration drawing
 
 
 def _joints(robot: PlanarChain, q: np.ndarray) -> np.ndarray:
-    """(N + 1, 2) joint positions of one configuration ``q`` (N,) [m]."""
-    return robot.state(q).p_world_joints
+    """(N + 1, 2) joint positions of one configuration ``q`` (N,) [m], from its links."""
+    links = robot.link_shapes(robot.state(q))
+    return np.array([*(c.a for c in links), links[-1].b])
 
 
 def scene_limits(
@@ -164,9 +193,9 @@ def scene_limits(
         ``((x_min, x_max), (y_min, y_max))`` [m].
     """
     pts = [_joints(scene.robot, q) for q in np.atleast_2d(qs)]
-    reach = scene.radii + (scene.rho1 if scene.rho1 is not None else scene.rho0)
-    pts.append(scene.obstacles - reach[:, None])
-    pts.append(scene.obstacles + reach[:, None])
+    band = scene.rho1 if scene.rho1 is not None else scene.rho0
+    for disc in scene.obstacles:
+        pts.append(disc.center + (disc.radius + band) * np.array([[-1.0], [1.0]]))
     pts.append(scene.goal[None] + np.array([[-1.0], [1.0]]) * scene.tolerance)
     if points is not None:
         pts.append(np.asarray(points, dtype=float).reshape(-1, 2))
@@ -179,7 +208,7 @@ def draw_scene(
     ax: Axes,
     robot: PlanarChain,
     q: np.ndarray,
-    obstacles: np.ndarray,
+    obstacles: Sequence[Shape] | np.ndarray,
     goal: np.ndarray,
     *,
     rho0: float,
@@ -201,12 +230,13 @@ def draw_scene(
         ax: The axes.
         robot: The planar chain.
         q: (N,) one configuration or (K, N) several [rad].
-        obstacles: (M, 2) obstacle centres [m].
+        obstacles: The obstacles' shapes, discs (:meth:`ObstacleSet.shapes`), or an
+            (M, 2) array of centres [m] with ``obstacle_radii``.
         goal: (2,) goal position [m].
         rho0: Forbidden distance [m].
         rho1: Influence distance [m]; None draws no influence circle.
         tolerance: Goal tolerance [m].
-        obstacle_radii: (M,) obstacle radii [m]; None means points.
+        obstacle_radii: (M,) radii [m] of centres given as an array; None means points.
         styles: Line2D keyword arguments for the arms: one mapping for all, or one per
             configuration. Defaults to a solid blue arm with joint markers.
         limits: ``((x_min, x_max), (y_min, y_max))`` [m]; None fits the drawing.
@@ -216,15 +246,15 @@ def draw_scene(
         The arm polylines, one per configuration, for animation or legends.
     """
     qs = np.atleast_2d(np.asarray(q, dtype=float))
-    obstacles = np.atleast_2d(np.asarray(obstacles, dtype=float))
-    radii = np.zeros(len(obstacles)) if obstacle_radii is None else np.asarray(obstacle_radii)
+    discs = planar_shapes(obstacles, obstacle_radii)
     if styles is None:
         styles = {}
     per_arm = [styles] * len(qs) if isinstance(styles, Mapping) else list(styles)
     if len(per_arm) != len(qs):
         raise InputError("figure.styles", f"needs {len(qs)} styles, got {len(per_arm)}")
 
-    for c, r in zip(obstacles, radii, strict=True):
+    for disc in discs:
+        c, r = disc.center, disc.radius
         ax.add_patch(Circle(c, r + rho0, facecolor=_OBSTACLE_COLOR, alpha=0.18, lw=0, zorder=1))
         if rho1 is not None:
             ax.add_patch(
@@ -233,7 +263,8 @@ def draw_scene(
             )
         if r > 0:
             ax.add_patch(Circle(c, r, facecolor=_OBSTACLE_COLOR, lw=0, zorder=2))
-    ax.plot(obstacles[:, 0], obstacles[:, 1], "o", color=_OBSTACLE_COLOR, ms=3, zorder=2)
+    centers = np.array([d.center for d in discs]).reshape(-1, 2)
+    ax.plot(centers[:, 0], centers[:, 1], "o", color=_OBSTACLE_COLOR, ms=3, zorder=2)
     ax.add_patch(Circle(goal, tolerance, fill=False, edgecolor=_GOAL_COLOR, lw=1.5, zorder=4))
     ax.plot(*goal, "+", color=_GOAL_COLOR, ms=5, mew=1.2, zorder=4)
 
@@ -248,7 +279,7 @@ def draw_scene(
     ax.set_aspect("equal", adjustable="box")
     ax.xaxis.set_major_locator(MaxNLocator(nbins=5))
     if limits is None:
-        scene = SceneGeometry(robot, obstacles, goal, rho0, rho1, tolerance, radii)
+        scene = SceneGeometry(robot, discs, goal, rho0, rho1, tolerance)
         limits = scene_limits(scene, qs)
     ax.set_xlim(*limits[0])
     ax.set_ylim(*limits[1])
@@ -302,7 +333,7 @@ def _draw(ax: Axes, scene: SceneGeometry, q: np.ndarray, **kwargs: Any) -> list[
     """:func:`draw_scene` with the geometry taken from ``scene``."""
     return draw_scene(
         ax, scene.robot, q, scene.obstacles, scene.goal, rho0=scene.rho0, rho1=scene.rho1,
-        tolerance=scene.tolerance, obstacle_radii=scene.radii, **kwargs,
+        tolerance=scene.tolerance, **kwargs,
     )
 
 
