@@ -101,9 +101,9 @@ def announce_compile(family: str) -> None:
         return
     _announced.add(family)
     print(
-        f"newtonapf: compiling the {family} kernels, once for this install (up to a minute "
-        f"or two; each kind of robot compiles its own on first use); later runs load them "
-        f"from {cache_location()}",
+        f"newtonapf: compiling the {family} kernels, once for this install (a minute or "
+        f"more, several on a busy machine; each kind of robot compiles its own on first "
+        f"use); later runs load them from {cache_location()}",
         file=sys.stderr,
         flush=True,
     )
