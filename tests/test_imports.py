@@ -9,6 +9,7 @@ under ``if TYPE_CHECKING:``. ``from package import name`` points at the package'
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "newtonapf"
@@ -23,6 +24,7 @@ def _modules() -> dict[str, Path]:
     return {_module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
 
 
+@functools.cache
 def import_graph() -> dict[str, set[str]]:
     """Module -> the newtonapf modules it imports, from the source of every file."""
     modules = _modules()
