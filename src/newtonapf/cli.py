@@ -14,6 +14,7 @@ import argparse
 import importlib
 import json
 import os
+import re
 import signal
 import sys
 import time
@@ -77,9 +78,15 @@ def _add_progress_flags(parser: argparse.ArgumentParser) -> None:
                        help="no progress and no notes on stderr (errors still show)")
 
 
+def plain(text: str) -> str:
+    """``text`` for the terminal: reST literals and roles (:class:`X`) lose their markup."""
+    text = re.sub(r":[a-z]+:`~?([^`]*)`", r"\1", text)
+    return re.sub(r"``([^`]*)``", r"\1", text)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    parser = _Parser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = _Parser(prog=PROG, description=plain(__doc__.splitlines()[0]))
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(
         dest="command", metavar="COMMAND", required=True, parser_class=_Parser
@@ -508,6 +515,9 @@ def cmd_reproduce(args: argparse.Namespace, signals: _Signals) -> int:
         out = run(args.out, args.quick, say)
     if signals.received is not None:
         raise KeyboardInterrupt
+    if isinstance(out, dict):  # the results: printed like plan's summary, quick or not
+        report = _optional("newtonapf.reproduce", "report_lines", "reproduce")
+        print("\n".join(report(out, args.out, args.quick)), flush=True)
     return out if isinstance(out, int) and not isinstance(out, bool) else 0
 
 
@@ -527,6 +537,7 @@ def cmd_bench(args: argparse.Namespace, signals: _Signals) -> int:
         interrupted (the rows so far are kept: rerun to resume).
     """
     from newtonapf.bench.display import SweepProgress
+    from newtonapf.bench.report import outcome_counts, outcome_text
     from newtonapf.bench.suite import load_suite
     from newtonapf.bench.sweep import run_suite
 
@@ -553,10 +564,9 @@ def cmd_bench(args: argparse.Namespace, signals: _Signals) -> int:
 
         result = run_suite(suite, out, workers=args.workers, scheduler=args.scheduler,
                            limit=args.limit, on_start=start, on_rows=progress.rows)
-    failed = sum(1 for r in result.rows if r.get("status") != "ok")
-    ok = sum(1 for r in result.rows if r.get("success"))
-    print(f"{suite.name}: {len(result.rows)} runs ({result.ran} run now), {ok} reached the goal, "
-          f"{failed} failed; wrote {out / 'runs.parquet'} and {out / 'summary.md'}")
+    counts = outcome_text(outcome_counts(result.rows))
+    print(f"{suite.name}: {len(result.rows)} runs ({result.ran} run now): {counts}; wrote "
+          f"{out / 'runs.parquet'} and {out / 'summary.md'}")
     return 0
 
 
