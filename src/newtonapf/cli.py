@@ -129,7 +129,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="keep running after the goal, holding it (control.hold)")
     sim.add_argument("--method", choices=METHODS, help="override solver.method")
     sim.add_argument("--out", type=Path, metavar="TRAJ.csv",
-                     help="write t,q1..qN, one row per tick, as CSV")
+                     help="write the commands t,q1..qN,qd1..qdN,qdd1..qddN, one row per "
+                     "tick, as CSV")
     sim.add_argument("--json", type=Path, metavar="SUMMARY.json",
                      help="write the run summary as JSON")
     _add_progress_flags(sim)
