@@ -3,7 +3,8 @@
 :class:`FusedTick` packs what a :class:`~newtonapf.control.Controller` needs once (the
 problem's arrays from its compiled evaluator, the limits, the law's and the filter's
 settings, the check's tables) and runs each tick through
-:func:`newtonapf.kernels.tick_planar.tick`: the same tick as the controller's Python one
+:func:`newtonapf.kernels.tick_planar.tick` or :func:`newtonapf.kernels.tick_spatial.tick`:
+the same tick as the controller's Python one
 (its reference), with no Python in between. Python objects (the evaluation, the report)
 are built only when asked for (:meth:`FusedTick.evaluation`).
 """
