@@ -7,11 +7,13 @@ Jacobians are central finite differences or complex steps.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from newtonapf.fields import (
     Barrier,
@@ -25,6 +27,13 @@ from newtonapf.geometry.proximity import World
 from newtonapf.geometry.segments import closest_between_segments
 from newtonapf.kinematics import PlanarChain
 from newtonapf.problem import Problem
+
+# Hypothesis draws the same examples on every run (CI starts from a fresh clone, with no
+# example database): a property that fails, fails every time and names its example.
+# HYPOTHESIS_PROFILE=explore draws new ones.
+settings.register_profile("deterministic", derandomize=True, print_blob=True)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "deterministic"))
 
 # --------------------------------------------------------------------------------------
 # Independent planar kinematics (works for real and complex q, for complex steps).

@@ -87,7 +87,10 @@ def test_no_accepted_tick_crosses_rho0_among_moving_circles(seed):
         ends = [c, c + 0.5 * v]
         if min(np.linalg.norm(e) for e in ends) < 0.5:
             continue
-        d = np.min(np.linalg.norm(state.seg_a - c, axis=1))
+        # Every point of every link (at 1 cm spacing), not only the joints.
+        f = np.linspace(0.0, 1.0, 21)[:, None, None]
+        points = state.seg_a + f * (state.seg_b - state.seg_a)
+        d = np.min(np.linalg.norm(points - c, axis=-1))
         if d < 0.25:
             continue
         centers.append(c)

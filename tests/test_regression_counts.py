@@ -47,8 +47,8 @@ def run(scene: Scene, **overrides) -> PlanResult:
 
 
 def test_scene_as_shipped_safeguarded_newton():
-    r = run(load_test2())
-    assert (r.reason, r.iterations, r.safety_cuts) == ("goal", 12, 0)
+    r = run(load_test2())  # 12 with paper_c1; the scene's default is paper_c2
+    assert (r.reason, r.iterations, r.safety_cuts) == ("goal", 9, 0)
 
 
 def test_scene_as_shipped_paper_step_newton():
