@@ -51,6 +51,9 @@ SLOW_RUN = 60.0
 SLOW_ITERATION = 1.0
 """Estimated time of one iteration [s] beyond which ``plan`` says so before solving."""
 
+PHYSICS = ("none", "mujoco")
+"""``simulate --physics``: the kinematic loop, or the arm in MuJoCo."""
+
 
 class CommandError(Exception):
     """Bad arguments, or a missing optional module; printed as one line, exit code 2."""
@@ -105,6 +108,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--hold", action="store_true", default=None,
                      help="keep running after the goal, holding it (control.hold)")
     sim.add_argument("--method", choices=METHODS, help="override solver.method")
+    sim.add_argument("--physics", choices=PHYSICS, default="none",
+                     help="none: the arm is where the command puts it (default); mujoco: "
+                          "the arm's dynamics and contacts in MuJoCo (extra 'physics')")
     sim.add_argument("--out", type=Path, metavar="TRAJ.csv",
                      help="write t,q1..qN, one row per tick, as CSV")
     sim.add_argument("--json", type=Path, metavar="SUMMARY.json",
@@ -381,14 +387,17 @@ def _print_simulation(name: str, s: dict[str, Any]) -> None:
     lat = s["latency_us"]
     print(f"  latency         p50 {fmt(lat['p50'], 'us')}, p99 {fmt(lat['p99'], 'us')}, "
           f"deadline misses {s['deadline_misses']}")
+    if "contacts" in s:
+        print(f"  physics         contacts {s['contacts']} ticks, "
+              f"tracking error {fmt(s.get('tracking_error'), 'rad')}")
 
 
 def cmd_simulate(args: argparse.Namespace, signals: _Signals) -> int:
     """Check outputs, load, step the controller in simulated time, report.
 
     Returns:
-        0 when the goal was reached with no violation, 1 when not, 130/143 when
-        interrupted.
+        0 when the goal was reached with no violation (and, with ``--physics mujoco``,
+        no contact), 1 when not, 130/143 when interrupted.
     """
     from newtonapf.control.simulate import simulate, simulation_summary, write_simulation_csv
 
@@ -398,6 +407,8 @@ def cmd_simulate(args: argparse.Namespace, signals: _Signals) -> int:
                     ("--max-joint-velocity", args.max_joint_velocity)):
         if v is not None and not (np.isfinite(v) and v > 0):
             raise CommandError(f"{flag}: must be a finite number > 0, got {v}")
+    if args.physics == "mujoco":
+        _needs("mujoco", "--physics mujoco", "physics")
     scene = load_scene(args.scene)
     control = scene.control
     rate = args.rate or control.rate
@@ -406,6 +417,11 @@ def cmd_simulate(args: argparse.Namespace, signals: _Signals) -> int:
     method = args.method or scene.settings.method
     problem = scene.problem
     controller = scene.controller(rate, args.max_joint_velocity, method)
+    plant = None
+    if args.physics == "mujoco":
+        from newtonapf.control.physics import MujocoPlant
+
+        plant = MujocoPlant(problem, rate)
     shown = wants_progress(args.progress, args.quiet)
     ticks = int(duration * rate)
     with TerminalProgress(shown, ticks, scene.name) as progress:
@@ -413,7 +429,7 @@ def cmd_simulate(args: argparse.Namespace, signals: _Signals) -> int:
             problem, scene.q0, controller, motion=scene.motion, duration=duration, hold=hold,
             tolerance=scene.settings.tolerance,
             orientation_tolerance=scene.settings.orientation_tolerance,
-            progress=progress if shown else None,
+            progress=progress if shown else None, plant=plant,
         )
     summary = simulation_summary(result)
     if args.out is not None:
@@ -424,7 +440,8 @@ def cmd_simulate(args: argparse.Namespace, signals: _Signals) -> int:
     _print_simulation(scene.name, summary)
     if result.reason == "interrupted":
         return signals.exit_code
-    return 0 if result.converged and result.violations == 0 else 1
+    clean = result.violations == 0 and not summary.get("contacts")
+    return 0 if result.converged and clean else 1
 
 
 def cmd_reproduce(args: argparse.Namespace, signals: _Signals) -> int:
@@ -449,12 +466,12 @@ def cmd_reproduce(args: argparse.Namespace, signals: _Signals) -> int:
     return out if isinstance(out, int) and not isinstance(out, bool) else 0
 
 
-def _needs(module: str, what: str) -> None:
+def _needs(module: str, what: str, extra: str = "bench") -> None:
     """A CommandError naming the extra to install when ``module`` is missing."""
     try:
         importlib.import_module(module)
     except ImportError:
-        raise CommandError(f"{what} needs {module}: pip install 'newtonapf[bench]'") from None
+        raise CommandError(f"{what} needs {module}: pip install 'newtonapf[{extra}]'") from None
 
 
 def cmd_bench(args: argparse.Namespace, signals: _Signals) -> int:

@@ -160,6 +160,9 @@ def _rewrap(robot: Any, frame: str, allowed: tuple[tuple[str, str], ...]) -> Any
     )
     if hasattr(robot, "locked_joints"):  # example-robot-data models
         out.locked_joints = robot.locked_joints
+    for attr in ("urdf_path", "package_dirs"):  # the file it came from (MuJoCo loads it)
+        if hasattr(robot, attr):
+            setattr(out, attr, getattr(robot, attr))
     return out
 
 
