@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,10 +22,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from newtonapf import validation
+from newtonapf import checks
 from newtonapf.control.motion import WorldMotion
 from newtonapf.defaults import default_k_rep
-from newtonapf.errors import InputError, keyed
+from newtonapf.errors import InputError, JointLimitWarning, UnknownNameError, keyed
 from newtonapf.fields.attraction import PositionAttraction
 from newtonapf.fields.barrier import Barrier
 from newtonapf.fields.field import Field
@@ -37,7 +38,13 @@ from newtonapf.kinematics.base import Robot, check_link_count
 from newtonapf.kinematics.planar import PlanarChain
 from newtonapf.problem import Problem
 from newtonapf.scene import schema
-from newtonapf.scene.motion import ControlSettings, MotionSpec, check_control, split_motion
+from newtonapf.scene.motion import (
+    ControlSettings,
+    MotionSpec,
+    check_control,
+    motion_keys,
+    split_motion,
+)
 from newtonapf.solver.newton import Damping
 from newtonapf.solver.run import SolverSettings, default_damping
 
@@ -267,7 +274,7 @@ def _obstacles(
             stripped.append((key, rest))
             index += 1
         entries = stripped
-        out = OBSTACLE_TYPES[kind](entries, built.robot, directory)
+        out = _build_run(kind, entries, built.robot, directory)
         if isinstance(out.obstacles, ObstacleSet):
             groups.append(out.obstacles)
         else:
@@ -276,6 +283,24 @@ def _obstacles(
     for i, spec in specs.items():
         configs[i] = {**configs[i], **spec.config()}
     return groups, configs, specs
+
+
+def _build_run(
+    kind: str, entries: list[tuple[str, Mapping[str, Any]]], robot: Robot, directory: Path
+) -> BuiltObstacles:
+    """A run of obstacles built by its type's builder.
+
+    The builder sees the tables without their motion keys, so an unknown key it finds is
+    re-raised with those keys among the valid choices: they are valid too.
+    """
+    try:
+        return OBSTACLE_TYPES[kind](entries, robot, directory)
+    except UnknownNameError as err:
+        is_key = err.field in {f"{key}.{err.name}" for key, _ in entries}
+        extra = [k for k in motion_keys(kind) if k not in err.choices]
+        if not (is_key and extra):
+            raise
+        raise UnknownNameError(err.field, err.name, [*err.choices, *extra]) from None
 
 
 def _fill_gains(field: dict[str, Any]) -> None:
@@ -314,7 +339,9 @@ def build_problem(
     repulsion = field["repulsion"]
     self_cfg, jl_cfg = field["self_collision"], field["joint_limits"]
     world = World(robot, obstacles, self_collision=self_cfg["enabled"])
-    with keyed(KEYS):
+    with keyed(KEYS), warnings.catch_warnings():
+        if not jl_cfg["enabled"]:  # the scene said so: no need to warn
+            warnings.simplefilter("ignore", JointLimitWarning)
         fields: list[Field] = [
             ObstacleRepulsion(
                 Barrier(field["rho0"], field["rho1"], field["k_rep"], repulsion, name="field")
@@ -338,6 +365,13 @@ def build_problem(
         )
 
 
+SETTINGS_KEYS = {
+    "SolverSettings.tolerance": "goal.tolerance",
+    "SolverSettings.orientation_tolerance": "solver.orientation_tolerance",
+}
+""":class:`SolverSettings` fields -> the scene keys that give them."""
+
+
 def build_settings(solver: Mapping[str, Any], tolerance: float) -> SolverSettings:
     """Solver settings from a validated ``[solver]`` table and the goal tolerance [m].
 
@@ -348,7 +382,8 @@ def build_settings(solver: Mapping[str, Any], tolerance: float) -> SolverSetting
     damping = None
     if solver["damping"]:
         damping = dataclasses.replace(default_damping(solver["step"]), **solver["damping"])
-    return SolverSettings(**rest, damping=damping, tolerance=tolerance)
+    with keyed(SETTINGS_KEYS):
+        return SolverSettings(**rest, damping=damping, tolerance=tolerance)
 
 
 @dataclass(frozen=True, eq=False)
@@ -474,8 +509,8 @@ def scene_from_dict(
     settings = build_settings(solver, goal["tolerance"])
     with np.errstate(all="ignore"):  # An overflow is diagnosed below, by key.
         problem.check_start(built.q0)
-    validation.check_goal_reachable(problem, goal["tolerance"])
-    validation.check_start_finite(problem, built.q0, {**KEYS, **built.keys})
+    checks.check_goal_reachable(problem, goal["tolerance"])
+    checks.check_start_finite(problem, built.q0, {**KEYS, **built.keys})
     control = check_control(t.get("control", {}), problem.nq)
     motion = None
     if specs:
