@@ -12,8 +12,9 @@ nothing honest to simulate.
 
 Usage: ``python benchmarks/bench_physics.py [--rate HZ] [--duration S] [--kinematic]``
 (``--kinematic`` also runs each scene without physics, for comparison). Prints a
-markdown table with the machine and versions. The controller's tick is not compiled
-yet (several ms), so a 1 kHz scene takes minutes.
+markdown table with the machine and versions. The controller tick p50 is the
+summary's ``latency_us.p50``; the MuJoCo tick p50 is the median time of one tick's
+substeps (:meth:`MujocoPlant.apply`).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_planar import machine  # noqa: E402
@@ -41,12 +43,26 @@ ROOT = Path(__file__).resolve().parent.parent
 SCENES = ("panda_crossing", "iiwa_sweep", "planar_dynamic")
 
 
+class TimedPlant(MujocoPlant):
+    """The MuJoCo plant, timing each tick's :meth:`apply` (its substeps) [s]."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.times: list[float] = []
+
+    def apply(self, q, qd, qdd, t) -> None:
+        """See :meth:`MujocoPlant.apply`."""
+        t0 = time.perf_counter()
+        super().apply(q, qd, qdd, t)
+        self.times.append(time.perf_counter() - t0)
+
+
 def run(name: str, rate: float | None, duration: float | None, physics: bool) -> dict:
     """One scene's summary, with the plant's gains and the wall time [s]."""
     scene = load_scene(ROOT / "scenes" / f"{name}.toml")
     c = scene.control
     hz = rate or c.rate
-    plant = MujocoPlant(scene.problem, hz) if physics else None
+    plant = TimedPlant(scene.problem, hz) if physics else None
     t0 = time.perf_counter()
     result = simulate(
         scene.problem, scene.q0, scene.controller(hz), motion=scene.motion,
@@ -75,16 +91,18 @@ def main(argv: list[str] | None = None) -> int:
     print(f"# newtonapf simulate --physics mujoco\n\n{machine()}; MuJoCo {mujoco.__version__}\n")
     print("| scene | plant | rate [Hz] | ticks | reached | reason | time to goal [s] | "
           "final error [m] | min clearance [m] | violations | contacts | "
-          "tracking error [rad] | servo [Hz] | substeps | wall [s] |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "tracking error [rad] | servo [Hz] | substeps | controller tick p50 [us] | "
+          "MuJoCo tick p50 [us] | wall [s] |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in args.scenes:
         if name == "planar_dynamic":
             print(f"| {name} | mujoco | - | - | - | not run: a planar chain has no URDF "
-                  "(no inertias, segment links, point obstacles) | | | | | | | | | |")
+                  "(no inertias, segment links, point obstacles) | | | | | | | | | | | |")
             continue
         for physics in ((True, False) if args.kinematic else (True,)):
             s = run(name, args.rate, args.duration, physics)
             g = s["plant"].gains if physics else None
+            step = float(np.median(s["plant"].times)) * 1e6 if physics else None
             print(
                 f"| {name} | {'mujoco' if physics else 'none'} | {s['rate']:g} | {s['ticks']} "
                 f"| {'yes' if s['converged'] else 'no'} | {s['reason']} "
@@ -92,6 +110,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"| {fmt(s['min_clearance'], '.4f')} | {s['violations']} "
                 f"| {s.get('contacts', '-')} | {fmt(s.get('tracking_error'), '.2e')} "
                 f"| {fmt(g.bandwidth if g else None, 'g')} | {g.substeps if g else '-'} "
+                f"| {fmt(s['latency_us']['p50'], '.0f')} | {fmt(step, '.0f')} "
                 f"| {s['wall']:.0f} |",
                 flush=True,
             )

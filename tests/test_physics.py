@@ -208,8 +208,10 @@ def test_the_servo_tracks_a_moving_command_with_its_feed_forward():
 # -- contacts --------------------------------------------------------------------------------
 
 
-def coal_contact(robot, q: np.ndarray, center: np.ndarray, radius: float) -> bool:
-    """Whether a sphere overlaps any of the URDF's collision cylinders (coal, signed)."""
+def coal_contact(robot, q: np.ndarray, center: np.ndarray, radius: float,
+                 within: float = 0.0) -> bool:
+    """Whether a sphere is closer than ``within`` [m] to any of the URDF's collision
+    cylinders (coal's signed distance: < 0 is an overlap)."""
     data = robot.model.createData()
     gdata = pin.GeometryData(robot.collision_model)
     pin.updateGeometryPlacements(robot.model, data, robot.collision_model, gdata, q)
@@ -217,7 +219,7 @@ def coal_contact(robot, q: np.ndarray, center: np.ndarray, radius: float) -> boo
     req, res = coal.DistanceRequest(), coal.DistanceResult()
     for go, placement in zip(robot.collision_model.geometryObjects, gdata.oMg, strict=True):
         tf = coal.Transform3s(placement.rotation, placement.translation)
-        if coal.distance(go.geometry, tf, sphere, at, req, res) < 0.0:
+        if coal.distance(go.geometry, tf, sphere, at, req, res) < within:
             return True
     return False
 
@@ -298,6 +300,44 @@ def test_a_half_space_is_a_plane_and_counts_contacts():
     plant.model.geom_pos[plane] = [0.05, 0.0, 0.0]
     plant.apply(scene.q0, np.zeros(7), np.zeros(7), 0.02)
     assert plant.summary()["contacts"] == 1
+
+
+def test_an_arm_commanded_through_a_static_sphere_is_a_contact():
+    """A deliberately colliding command (no controller, no filter): joint 1 swings the
+    arm rest to rest through a sphere on the hand's path. MuJoCo counts at least
+    the ticks that coal sees overlapping (the measured arm, which the sphere holds back)
+    and at most those within 1 mm of it plus two, and the sphere stops the arm short of its
+    command (contact forces act). MuJoCo's count cannot be a constant 0."""
+    radius = 0.05
+    scene = free_scene(obstacles=[{"type": "sphere", "center": [3.0, 3.0, 3.0],
+                                   "radius": radius}])
+    robot, world = scene.problem.robot, scene.problem.world
+    q0 = scene.q0.copy()
+    k = robot.link_names.index("panda_hand_0")
+    swing = 1.2  # [rad] of joint 1, over 1 s
+    q_mid = q0 + np.eye(7)[0] * swing / 2
+    s_mid = robot.state(q_mid)
+    world.update((0.5 * (s_mid.seg_a[k] + s_mid.seg_b[k]))[None])  # on the hand's path
+    assert not coal_contact(robot, q0, world.obstacle_positions()[0], radius)
+    rate = 100.0
+    plant = MujocoPlant(scene.problem, rate)
+    plant.reset(q0)
+    c = quintic(q0, np.zeros(7), np.zeros(7), q0 + np.eye(7)[0] * swing, np.zeros(7),
+                np.zeros(7), 1.0)
+    p, v, a = eval_quintic(c, np.arange(1, 101) / rate)
+    overlaps = touches = 0
+    center = world.obstacle_positions()[0]
+    for tick in range(100):
+        plant.apply(p[tick], v[tick], a[tick], (tick + 1) / rate)
+        q = plant.measure()[0]
+        overlaps += coal_contact(robot, q, center, radius)
+        touches += coal_contact(robot, q, center, radius, within=1e-3)
+    contacts = plant.summary()["contacts"]
+    assert overlaps >= 10
+    # While the arm presses on the sphere, MuJoCo's substeps touch it in ticks whose end
+    # state coal finds clear by less than a millimetre (the contact's own give).
+    assert overlaps <= contacts <= touches + 2
+    assert plant.summary()["tracking_error"] > 0.05
 
 
 # -- on the shipped dynamic scenes ----------------------------------------------------------

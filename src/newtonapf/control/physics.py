@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from newtonapf.control.mujoco_urdf import Fallback, prepare_urdf
 from newtonapf.errors import InputError
 from newtonapf.geometry.shapes import Box, Capsule, HalfSpace, Mesh, Shape, Sphere
 from newtonapf.problem import Problem
@@ -158,14 +159,19 @@ class MujocoPlant:
         self.rate = float(rate)
         self.dt = 1.0 / self.rate
         self.bandwidth = self.rate / BANDWIDTH_RATIO if bandwidth is None else float(bandwidth)
+        prepared = prepare_urdf(str(path), getattr(robot, "package_dirs", ()))
         try:
-            spec = mujoco.MjSpec.from_file(str(path))
+            spec = mujoco.MjSpec.from_string(prepared.xml, assets=prepared.assets)
         except Exception as e:  # MuJoCo raises ValueError; report any as one line
             first = (str(e).strip().splitlines() or [type(e).__name__])[0]
             raise InputError("robot.urdf", f"MuJoCo cannot load {path}: {first}") from e
+        self.assets = prepared.assets
+        self.fallbacks = prepared.fallbacks
+        """The collision meshes MuJoCo could not load, replaced by newtonapf's capsules."""
         # Keep every geom: with no contact flags, MuJoCo would discard a geom in no pair.
         spec.compiler.discardvisual = False
         names = list(robot.model.names[1:])
+        _add_fallback_capsules(spec, robot, prepared.fallbacks)
         robot_geoms = [g.name for g in spec.geoms]
         for g in spec.geoms:
             g.contype = 0
@@ -190,7 +196,7 @@ class MujocoPlant:
                               trntype=mujoco.mjtTrn.mjTRN_JOINT).set_to_motor()
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
         try:
-            self.model = spec.compile()
+            self.model = spec.compile()  # the mesh assets came with from_string
         except Exception as e:
             first = (str(e).strip().splitlines() or [type(e).__name__])[0]
             raise InputError("robot.urdf", f"MuJoCo cannot compile {path}: {first}") from e
@@ -379,6 +385,34 @@ class MujocoPlant:
             if mid >= 0:
                 out[i] = self.data.mocap_pos[mid]
         return out
+
+
+def _add_fallback_capsules(spec, robot, fallbacks: tuple[Fallback, ...]) -> None:
+    """Put the robot's own capsule where each unloadable collision mesh was.
+
+    The capsule is the robot's (``robot.link_names``), in the frame of the joint that
+    carries it: MuJoCo's body of that joint (the world body for the fixed base), whose
+    frame is pinocchio's joint frame.
+    """
+    if not fallbacks:
+        return
+    state = robot.state(np.zeros(robot.nq))
+    bodies = {j.name: j.parent for j in spec.joints}
+    for fb in fallbacks:
+        i = robot.link_names.index(fb.geometry)
+        jid = int(robot.link_joint[i])
+        T = state.T_world_joint[jid]
+        rot, org = T[:3, :3], T[:3, 3]
+        a, b = ((p - org) @ rot for p in (state.seg_a[i], state.seg_b[i]))
+        body = spec.worldbody if jid == 0 else bodies[robot.model.names[jid]]
+        radius = max(float(robot.radii[i]), 1e-9)
+        if np.linalg.norm(b - a) > 0.0:
+            geom = body.add_geom(name=fb.geometry, type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                                 size=[radius, 0.0, 0.0])
+            geom.fromto = np.concatenate([a, b])
+        else:
+            body.add_geom(name=fb.geometry, type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                          size=[radius, 0.0, 0.0], pos=a)
 
 
 def _plane_quat(normal: np.ndarray) -> np.ndarray:
