@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -24,6 +25,7 @@ from newtonapf.cli import main
 from newtonapf.control.physics import MujocoPlant, eval_quintic, quintic
 from newtonapf.control.simulate import simulate, simulation_summary
 from newtonapf.errors import InputError
+from newtonapf.robots import DEFAULT_ALLOWED
 from newtonapf.scene import load_scene, scene_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -93,6 +95,99 @@ def test_mujoco_joints_are_the_robots_joints(model):
             np.testing.assert_allclose(d.xpos[b], T[:3, 3], rtol=0, atol=1e-9)
             np.testing.assert_allclose(d.xmat[b].reshape(3, 3), T[:3, :3], rtol=0, atol=1e-9)
         np.testing.assert_allclose(plant.measure()[0], q, rtol=0, atol=0)
+
+
+def prism(radius: float, half: float, n: int = 12) -> tuple[np.ndarray, list[list[int]]]:
+    """Vertices (2n, 3) and faces (1-based) of an n-gon prism along z."""
+    ang = 2 * np.pi * np.arange(n) / n
+    ring = np.column_stack([radius * np.cos(ang), radius * np.sin(ang)])
+    v = np.vstack([np.column_stack([ring, np.full(n, -half)]),
+                   np.column_stack([ring, np.full(n, half)])])
+    faces = [[i + 1, (i + 1) % n + 1, (i + 1) % n + n + 1, i + n + 1] for i in range(n)]
+    faces += [list(range(n, 0, -1)), list(range(n + 1, 2 * n + 1))]
+    return v, faces
+
+
+def meshed_panda(tmp_path: Path) -> tuple[dict, np.ndarray]:
+    """The shipped Panda with its elbow housing an OBJ mesh MuJoCo loads and its wrist
+    housing a PLY mesh it cannot (coal can), both under ``package://fakebot``."""
+    meshes = tmp_path / "fakebot" / "meshes"
+    meshes.mkdir(parents=True)
+    v, faces = prism(0.075, 0.04)
+    (meshes / "elbow.obj").write_text("".join(f"v {x} {y} {z}\n" for x, y, z in v)
+                                      + "".join(f"f {' '.join(map(str, f))}\n" for f in faces))
+    w, wf = prism(0.065, 0.045)
+    (meshes / "wrist.ply").write_text(
+        "ply\nformat ascii 1.0\n"
+        f"element vertex {len(w)}\nproperty float x\nproperty float y\nproperty float z\n"
+        f"element face {len(wf)}\nproperty list uchar int vertex_indices\nend_header\n"
+        + "".join(f"{x} {y} {z}\n" for x, y, z in w)
+        + "".join(f"{len(f)} {' '.join(str(i - 1) for i in f)}\n" for f in wf))
+    text = (ROOT / "src/newtonapf/robots/data/panda.urdf").read_text()
+    for name, cyl, file in (("panda_link4_elbow", 'radius="0.075" length="0.08"', "elbow.obj"),
+                            ("panda_link6_wrist", 'radius="0.065" length="0.09"', "wrist.ply")):
+        text, n = re.subn(f'(<collision name="{name}">.*?)<cylinder {cyl}/>',
+                          rf'\1<mesh filename="package://fakebot/meshes/{file}"/>', text,
+                          count=1, flags=re.S)
+        assert n == 1
+    urdf = tmp_path / "panda_meshes.urdf"
+    urdf.write_text(text)
+    allowed = [list(p) for p in DEFAULT_ALLOWED["panda"]]
+    robot = {"type": "urdf", "urdf": str(urdf), "package_dirs": [str(tmp_path)],
+             "q0": READY, "ee_frame": "panda_hand_tcp", "allowed_collisions": allowed}
+    return robot, v
+
+
+def test_a_urdf_mesh_mujoco_loads_is_that_mesh_and_one_it_cannot_is_the_capsule(tmp_path):
+    """Collision meshes come from the package (no download); a mesh MuJoCo has no
+    decoder for becomes newtonapf's own capsule of it, which then collides."""
+    robot_table, elbow = meshed_panda(tmp_path)
+    scene = scene_from_dict({"robot": robot_table, "goal": {"position": [0.4, 0.0, 0.5]},
+                             "obstacles": [{"type": "sphere", "center": [3.0, 3.0, 3.0],
+                                            "radius": 0.02}]})
+    robot = scene.problem.robot
+    plant = MujocoPlant(scene.problem, 100.0)
+    assert [(f.geometry, f.filename) for f in plant.fallbacks] == [
+        ("panda_link6_0", "package://fakebot/meshes/wrist.ply")]
+    assert ".ply" in plant.fallbacks[0].cause
+    m, d = plant.model, plant.data
+    mesh_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "panda_link4_elbow")
+    cap = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "panda_link6_0")
+    assert m.geom_type[mesh_geom] == mujoco.mjtGeom.mjGEOM_MESH
+    assert m.geom_type[cap] == mujoco.mjtGeom.mjGEOM_CAPSULE
+    assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "panda_link6_wrist") == -1
+    i = robot.link_names.index("panda_link6_0")
+    mid = int(m.geom_dataid[mesh_geom])
+    verts = m.mesh_vert[m.mesh_vertadr[mid]: m.mesh_vertadr[mid] + m.mesh_vertnum[mid]]
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        q = rng.uniform(robot.lower, robot.upper)
+        d.qpos[plant.qpos_index] = q
+        mujoco.mj_kinematics(m, d)
+        state = robot.state(q)
+        # The mesh: every MuJoCo vertex is one of the OBJ's, where pinocchio puts it.
+        T = state.T_world_joint[4]
+        world = d.geom_xpos[mesh_geom] + verts @ d.geom_xmat[mesh_geom].reshape(3, 3).T
+        expected = elbow @ T[:3, :3].T + T[:3, 3]
+        gaps = np.linalg.norm(world[:, None] - expected[None], axis=2).min(axis=1)
+        assert len(verts) == len(elbow) and gaps.max() < 1e-6
+        # The capsule: newtonapf's own, end to end.
+        c = d.geom_xpos[cap]
+        half = d.geom_xmat[cap].reshape(3, 3)[:, 2] * m.geom_size[cap][1]
+        ends = [c - half, c + half]
+        ref = [state.seg_a[i], state.seg_b[i]]
+        if np.linalg.norm(ends[0] - ref[0]) > np.linalg.norm(ends[0] - ref[1]):
+            ends = ends[::-1]
+        np.testing.assert_allclose(ends, ref, rtol=0, atol=1e-9)
+        assert m.geom_size[cap][0] == pytest.approx(robot.radii[i], rel=1e-12)
+    # The fallback collides: a sphere at the capsule's centre is a contact, held still.
+    plant.reset(scene.q0)
+    state = robot.state(scene.q0)
+    scene.problem.world.update((0.5 * (state.seg_a[i] + state.seg_b[i]))[None])
+    plant.apply(scene.q0, np.zeros(7), np.zeros(7), 0.01)
+    assert plant.summary()["contacts"] == 1
+    contact_geoms = {g for c in d.contact[: d.ncon] for g in (c.geom1, c.geom2)}
+    assert cap in contact_geoms
 
 
 def test_gains_follow_the_mass_matrix_and_the_rate():

@@ -406,10 +406,15 @@ def _add_fallback_capsules(spec, robot, fallbacks: tuple[Fallback, ...]) -> None
         a, b = ((p - org) @ rot for p in (state.seg_a[i], state.seg_b[i]))
         body = spec.worldbody if jid == 0 else bodies[robot.model.names[jid]]
         radius = max(float(robot.radii[i]), 1e-9)
-        if np.linalg.norm(b - a) > 0.0:
-            geom = body.add_geom(name=fb.geometry, type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                                 size=[radius, 0.0, 0.0])
-            geom.fromto = np.concatenate([a, b])
+        half = 0.5 * float(np.linalg.norm(b - a))
+        if half > 1e-12:  # fromto would refuse a short one: the axis as a frame instead
+            z = (b - a) / (2.0 * half)
+            helper = np.eye(3)[int(np.argmin(np.abs(z)))]
+            x = np.cross(helper, z)
+            x /= np.linalg.norm(x)
+            body.add_geom(name=fb.geometry, type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                          size=[radius, half, 0.0], pos=0.5 * (a + b),
+                          quat=_quat(np.column_stack([x, np.cross(z, x), z])))
         else:
             body.add_geom(name=fb.geometry, type=mujoco.mjtGeom.mjGEOM_SPHERE,
                           size=[radius, 0.0, 0.0], pos=a)
