@@ -283,7 +283,9 @@ def test_an_arm_commanded_to_hold_still_stays_there(model):
 
 def test_the_servo_tracks_a_moving_command_with_its_feed_forward():
     """One joint swings 0.6 rad at 1 Hz: with M(q) qdd fed forward the error is a few
-    1e-4 rad; a PD alone at 5 Hz would lag by (1 Hz / 5 Hz)^2 * 0.3 rad = 1.2e-2."""
+    1e-4 rad; a PD alone at 5 Hz would lag by (1 Hz / 5 Hz)^2 * 0.3 rad = 1.2e-2 (seen:
+    1.2e-2 without the feed-forward, 2.4e-2 with its sign flipped, 1.0e-2 and 8.7e-3 with
+    the reference held at the tick's end or start command instead of the quintic)."""
     scene = free_scene()
     rate = 100.0
     plant = MujocoPlant(scene.problem, rate)
@@ -439,6 +441,11 @@ def test_an_arm_commanded_through_a_static_sphere_is_a_contact():
 
 
 def test_panda_crossing_in_mujoco_reaches_the_goal_without_contact():
+    """The shipped crossing at 100 Hz (a 5 Hz servo, the scene's own rate is 1 kHz): the
+    arm in MuJoCo follows the command within 0.012 rad (6e-3 measured), with 0 contacts.
+    The bound fails when the servo's feed-forward is dropped (0.064) or its sign flipped
+    (0.16), when the reference holds a tick's end or start command instead of the quintic
+    (0.028, 0.026), and without gravity compensation (0.049)."""
     scene = load_scene(SCENES / "panda_crossing.toml")
     result, plant = run_scene(scene, 100.0, 10.0)
     s = simulation_summary(result)
@@ -447,7 +454,7 @@ def test_panda_crossing_in_mujoco_reaches_the_goal_without_contact():
     # The tracking error is the recorded command against MuJoCo's measured state.
     assert s["tracking_error"] == pytest.approx(np.abs(result.q_cmd - result.q).max(),
                                                 rel=1e-12)
-    assert 0.0 < s["tracking_error"] < 0.02
+    assert 0.0 < s["tracking_error"] < 0.012
     # The spheres did cross the arm's workspace (the run passed them).
     assert result.t[-1] > 2.0
 

@@ -3,9 +3,11 @@
 :class:`MujocoPlant` is a :class:`~newtonapf.control.simulate.Plant` for
 ``newtonapf simulate --physics mujoco`` (docs/control.md, "Physics check"):
 
-- the robot is its URDF loaded by MuJoCo as it is. A link with an ``<inertial>`` keeps
-  it; the shipped URDFs have none, and MuJoCo derives each link's mass and inertia from
-  its collision cylinders at 1000 kg/m^3 (``inertiafromgeom``);
+- the robot is its URDF loaded by MuJoCo as it is, its collision meshes resolved from
+  the robot's packages, and a mesh MuJoCo cannot load replaced by newtonapf's own
+  capsule of it (:mod:`newtonapf.control.mujoco_urdf`). A link with an ``<inertial>``
+  keeps it; the shipped URDFs have none, and MuJoCo derives each link's mass and inertia
+  from its collision geoms at 1000 kg/m^3 (``inertiafromgeom``);
 - gravity is compensated by MuJoCo's own ``gravcomp`` on every robot body;
 - each joint has three actuators: a position servo on the commanded ``q`` (gain
   ``kp``), a velocity servo on the commanded ``qd`` (gain ``kd``), and a motor carrying
