@@ -26,7 +26,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import mujoco
+try:  # MuJoCo is the optional ``physics`` extra.
+    import mujoco
+except ImportError as exc:  # pragma: no cover - exercised in a subprocess without it
+    raise ImportError(
+        "newtonapf's MuJoCo plant needs mujoco: pip install 'newtonapf[physics]'"
+    ) from exc
 
 __all__ = ["MESH_FORMATS", "Fallback", "PreparedUrdf", "prepare_urdf", "resolve_mesh"]
 

@@ -252,7 +252,7 @@ class MujocoPlant:
             if isinstance(shape, HalfSpace):
                 geom = spec.worldbody.add_geom(
                     name=name, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 1.0],
-                    pos=shape.point, quat=_plane_quat(shape.normal))
+                    pos=shape.point, quat=_z_quat(shape.normal))
             else:
                 body = spec.worldbody.add_body(name=name, mocap=True, pos=ref[k])
                 geom = _add_shape(body, shape, ref[k], name)
@@ -410,21 +410,20 @@ def _add_fallback_capsules(spec, robot, fallbacks: tuple[Fallback, ...]) -> None
         radius = max(float(robot.radii[i]), 1e-9)
         half = 0.5 * float(np.linalg.norm(b - a))
         if half > 1e-12:  # fromto would refuse a short one: the axis as a frame instead
-            z = (b - a) / (2.0 * half)
-            helper = np.eye(3)[int(np.argmin(np.abs(z)))]
-            x = np.cross(helper, z)
-            x /= np.linalg.norm(x)
             body.add_geom(name=fb.geometry, type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                          size=[radius, half, 0.0], pos=0.5 * (a + b),
-                          quat=_quat(np.column_stack([x, np.cross(z, x), z])))
+                          size=[radius, half, 0.0], pos=0.5 * (a + b), quat=_z_quat(b - a))
         else:
             body.add_geom(name=fb.geometry, type=mujoco.mjtGeom.mjGEOM_SPHERE,
                           size=[radius, 0.0, 0.0], pos=a)
 
 
-def _plane_quat(normal: np.ndarray) -> np.ndarray:
-    """A plane geom's quaternion: its z axis along ``normal`` (the solid is below it)."""
-    z = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+def _z_quat(axis: np.ndarray) -> np.ndarray:
+    """A geom's (4,) wxyz quaternion with its z axis along ``axis`` (3,).
+
+    For a plane, ``axis`` is its normal (the solid is below it); for a capsule, its
+    segment.
+    """
+    z = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
     helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
     x = np.cross(helper, z)
     x /= np.linalg.norm(x)
