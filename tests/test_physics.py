@@ -22,6 +22,7 @@ import pinocchio as pin
 import pytest
 
 from newtonapf.cli import main
+from newtonapf.control.mujoco_urdf import resolve_mesh
 from newtonapf.control.physics import MujocoPlant, eval_quintic, quintic
 from newtonapf.control.simulate import simulate, simulation_summary
 from newtonapf.errors import InputError
@@ -188,6 +189,25 @@ def test_a_urdf_mesh_mujoco_loads_is_that_mesh_and_one_it_cannot_is_the_capsule(
     assert plant.summary()["contacts"] == 1
     contact_geoms = {g for c in d.contact[: d.ncon] for g in (c.geom1, c.geom2)}
     assert cap in contact_geoms
+
+
+def test_mesh_paths_resolve_as_pinocchio_resolves_them(tmp_path, monkeypatch):
+    pkg = tmp_path / "share" / "fakebot"
+    (pkg / "meshes").mkdir(parents=True)
+    mesh = pkg / "meshes" / "a.stl"
+    mesh.write_bytes(b"")
+    (pkg / "urdf").mkdir()
+    urdf_dir = str(pkg / "urdf")
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    name = "package://fakebot/meshes/a.stl"
+    assert resolve_mesh(name, urdf_dir, [str(tmp_path / "share")]) == mesh  # holds packages
+    assert resolve_mesh(name, urdf_dir, [str(pkg)]) == mesh  # is the package
+    assert resolve_mesh(name, urdf_dir, []) is None
+    monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "share"))
+    assert resolve_mesh(name, urdf_dir, []) == mesh
+    assert resolve_mesh("../meshes/a.stl", urdf_dir, []).resolve() == mesh
+    assert resolve_mesh(f"file://{mesh}", urdf_dir, []) == mesh
+    assert resolve_mesh("package://fakebot/meshes/b.stl", urdf_dir, [str(pkg)]) is None
 
 
 def test_gains_follow_the_mass_matrix_and_the_rate():
