@@ -135,7 +135,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="none: the arm is where the command puts it (default); mujoco: "
                           "the arm's dynamics and contacts in MuJoCo (extra 'physics')")
     sim.add_argument("--out", type=Path, metavar="TRAJ.csv",
-                     help="write t,q1..qN, one row per tick, as CSV")
+                     help="write the commands t,q1..qN,qd1..qdN,qdd1..qddN, one row per "
+                     "tick, as CSV")
     sim.add_argument("--json", type=Path, metavar="SUMMARY.json",
                      help="write the run summary as JSON")
     _add_progress_flags(sim)
