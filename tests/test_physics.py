@@ -575,7 +575,9 @@ def test_cli_physics_flag_reports_the_plants_keys(tmp_path, capsys):
 @pytest.mark.parametrize("name", ["planar_dynamic", "chain20_spheres"])
 def test_cli_refuses_a_robot_mujoco_cannot_model(name, capsys):
     code = main(["simulate", str(SCENES / f"{name}.toml"), "--physics", "mujoco"])
-    err = capsys.readouterr().err
+    # A cold kernel cache adds its one-line compile notice first; the error is one line.
+    err = "".join(line for line in capsys.readouterr().err.splitlines(keepends=True)
+                  if not line.startswith("newtonapf: compiling"))
     assert code == 2
     assert err.count("\n") == 1 and err.startswith("newtonapf: error: robot.type: ")
     with pytest.raises(InputError, match="robot.type"):
