@@ -192,6 +192,29 @@ def solve(x0, w, lo, hi, a, b, mu, lam, x, max_iter=100):
     winv = np.empty(n)
     for i in range(n):
         winv[i] = 1.0 / w[i]
+    # The box rows of the joints that the warm start pushes out of the box enter now,
+    # with their optimal multipliers for the rows' warm start (for fixed row
+    # multipliers the box's decouple: each pushes its joint back onto its bound). So a
+    # warm start from a solution is the dual's optimum, box included: no iteration.
+    for i in range(n):
+        s = x0[i]
+        for k in range(m):
+            s += winv[i] * rows[k, i] * rl[k]
+        below = s < lo[i] - 1e-12 * (1.0 + abs(lo[i]))
+        above = s > hi[i] + 1e-12 * (1.0 + abs(hi[i]))
+        if below or above:
+            for j in range(n):
+                rows[nrow, j] = 0.0
+            rows[nrow, i] = -1.0 if above else 1.0
+            rb[nrow] = -hi[i] if above else lo[i]
+            rlo[nrow] = 0.0
+            rhi[nrow] = HARD
+            rl[nrow] = w[i] * ((s - hi[i]) if above else (lo[i] - s))
+            if above:
+                has_hi[i] = True
+            else:
+                has_lo[i] = True
+            nrow += 1
     q = np.empty((cap, cap))
     c = np.empty(cap)
     fixed = np.zeros(cap, dtype=np.int64)
