@@ -67,6 +67,30 @@ class CollisionAtStartError(InputError):
         super().__init__(field, reason)
 
 
+class UnreachableGoalError(InputError):
+    """The goal is provably out of reach.
+
+    It is beyond the arm's reach, or so near an obstacle that the goal frame's link
+    would be inside that obstacle's forbidden zone there. Raised before anything is
+    solved, by the scene loader and by :func:`newtonapf.solve`; see
+    :func:`newtonapf.checks.check_goal_reachable`.
+    """
+
+
+class NewtonAPFWarning(UserWarning):
+    """Base class of every warning newtonapf gives."""
+
+
+class JointLimitWarning(NewtonAPFWarning):
+    """A problem for a robot with joint limits has no joint-limit repulsion.
+
+    The step check keeps every configuration within the limits anyway, so nothing
+    unsafe follows; but nothing pushes a joint away from a limit before it arrives, and
+    a run may stall there (``stall_cause = "joint_limit"``). Scene files add the field
+    unless ``field.joint_limits.enabled = false``.
+    """
+
+
 def _renamed(field: str, names: Mapping[str, str]) -> str | None:
     """``field`` with its longest key in ``names`` replaced, or None when none matches.
 
