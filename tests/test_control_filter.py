@@ -443,12 +443,14 @@ def _upright(center, speed):
     return sc
 
 
-def test_an_infeasible_tick_is_counted_and_its_command_sent():
+@pytest.mark.parametrize("fused", [True, False], ids=["fused", "python"])
+def test_an_infeasible_tick_is_counted_and_its_command_sent(fused):
     # A circle 30 mm from link 2 coming in at 3 m/s: no joint velocity within 1 rad/s
     # opens the clearance that fast (link 2 moves at most 0.5 m/s), so the hard row
     # cannot be met. The least-violating target is sent: away from the circle.
     sc = _upright((0.05 + 0.02 + 0.03, 0.4), (-3.0, 0.0))
-    c = Controller(sc.problem, rate=1000.0)
+    c = Controller(sc.problem, rate=1000.0, fused=fused)
+    assert (c.fused is not None) is fused
     qd = c.step(sc.q0)
     assert c.infeasible_ticks == 1
     assert np.all(np.isfinite(qd)) and np.any(qd != 0.0)
@@ -459,6 +461,6 @@ def test_an_infeasible_tick_is_counted_and_its_command_sent():
     assert (jac @ c.last.target)[0] < 0.0
     # Slow enough, the same tick is feasible and not counted.
     sc = _upright((0.05 + 0.02 + 0.03, 0.4), (-0.05, 0.0))
-    c = Controller(sc.problem, rate=1000.0)
+    c = Controller(sc.problem, rate=1000.0, fused=fused)
     c.step(sc.q0)
     assert c.infeasible_ticks == 0

@@ -24,7 +24,7 @@ RADIUS = 0.1  # [m]
 SPEED = 1.0  # [m/s]
 
 
-def _run(horizon: float):
+def _run(horizon: float, fused: bool = True):
     d = copy.deepcopy(read_toml("scenes/panda_crossing.toml"))
     from newtonapf.robots import load_robot
 
@@ -45,6 +45,9 @@ def _run(horizon: float):
     scene = scene_from_dict(d)
     ctl = scene.controller()
     assert ctl.filter is not None and ctl.filter.horizon == horizon
+    assert ctl.fused is not None  # the scene's controller runs the compiled tick
+    if not fused:
+        ctl.fused = None  # the same controller on its Python tick, the reference
     res = simulate(scene.problem, scene.q0, ctl, motion=scene.motion, duration=2.0, hold=True,
                    tolerance=0.01)
     rho = np.array([
@@ -59,8 +62,9 @@ def _segments(robot, q):
     return s.seg_a, s.seg_b
 
 
-def test_a_fast_sphere_at_the_elbow_is_avoided_because_it_is_predicted():
-    scene, res, rho = _run(horizon=0.5)
+@pytest.mark.parametrize("fused", [True, False], ids=["fused", "python"])
+def test_a_fast_sphere_at_the_elbow_is_avoided_because_it_is_predicted(fused):
+    scene, res, rho = _run(horizon=0.5, fused=fused)
     rho0 = scene.problem.rho0
     rho1 = scene.config["field"]["rho1"]
     assert res.ticks == 200
@@ -74,6 +78,6 @@ def test_a_fast_sphere_at_the_elbow_is_avoided_because_it_is_predicted():
     assert rho.min() - rho0 > 0.0, rho.min()
     assert res.violations == 0 and res.min_clearance > 0.0
     # Without the prediction the same sphere gets inside rho0.
-    _, blind, rho_blind = _run(horizon=0.0)
+    _, blind, rho_blind = _run(horizon=0.0, fused=fused)
     assert rho_blind.min() - rho0 < 0.0
     assert blind.violations > 0

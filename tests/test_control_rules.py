@@ -21,10 +21,21 @@ from newtonapf.control import controller as controller_module
 from newtonapf.control.motion import ConstantVelocity, PathMotion, WorldMotion
 from newtonapf.control.simulate import SimulationResult, simulate, simulation_summary
 from newtonapf.kernels import otg
+from newtonapf.kernels import tick_common as tc
 from newtonapf.kinematics import PlanarChain
 from newtonapf.scene import load_scene
 
 R, RHO0 = 0.05, 0.02  # the circles' radius and the forbidden distance [m]
+
+TICKS = pytest.mark.parametrize("fused", [True, False], ids=["fused", "python"])
+"""The rules through both ticks: the compiled one (the default) and the Python one."""
+
+
+def _controller(problem, fused, **kw):
+    """A controller running the fused or the Python tick, and saying which it runs."""
+    c = Controller(problem, fused=fused, **kw)
+    assert (c.fused is not None) is fused
+    return c
 
 
 def _upright(center, velocity=(0.0, 0.0), **kw):
@@ -53,12 +64,13 @@ def _within_limits(ctl, res, ticks):
 # -- moving obstacles in the tick's own check -----------------------------------------------
 
 
-def test_an_obstacle_arriving_within_the_tick_makes_the_controller_evade():
+@TICKS
+def test_an_obstacle_arriving_within_the_tick_makes_the_controller_evade(fused):
     # Link 2 lies on x = 0; the circle's surface is 5 mm outside rho0 and comes in at
     # 10 m/s: within the 1 ms tick it travels 10 mm, through the forbidden zone. At
     # 1 m/s it travels 1 mm, and the same tick is taken.
     fast = _upright((R + RHO0 + 0.005, 0.4), (-10.0, 0.0))
-    c = Controller(fast.problem, rate=1000.0)
+    c = _controller(fast.problem, fused, rate=1000.0)
     qd = c.step(fast.q0)
     assert c.last.kind == "evade" and c.evasions == 1 and c.safe_stops == 0
     # The evade commands motion (through the generator, from rest: a dt per tick), away
@@ -69,12 +81,13 @@ def test_an_obstacle_arriving_within_the_tick_makes_the_controller_evade():
                                                                np.array([[0.0, 0.4]]))[0]
     assert (jac @ c.last.target)[0] < 0.0
     slow = _upright((R + RHO0 + 0.005, 0.4), (-1.0, 0.0))
-    c = Controller(slow.problem, rate=1000.0)
+    c = _controller(slow.problem, fused, rate=1000.0)
     c.step(slow.q0)
     assert c.last.kind == "nominal" and c.evasions == 0
 
 
-def test_the_travel_bound_of_a_diagonal_obstacle_is_its_euclidean_speed():
+@TICKS
+def test_the_travel_bound_of_a_diagonal_obstacle_is_its_euclidean_speed(fused):
     # The circle comes at the tip (0, 1) along the diagonal, 12 mm beyond rho0. At
     # (-10, -10) m/s it closes 14.1 mm in the 1 ms tick: the tick must be refused,
     # although its largest component (10 mm per tick) would fit. At (-8, -8) m/s
@@ -83,7 +96,7 @@ def test_the_travel_bound_of_a_diagonal_obstacle_is_its_euclidean_speed():
     center = np.array([0.0, 1.0]) + (R + RHO0 + 0.012) * u
     for v, kind in ((10.0, "evade"), (8.0, "nominal")):
         sc = _upright(center, (-v, -v))
-        c = Controller(sc.problem, rate=1000.0)
+        c = _controller(sc.problem, fused, rate=1000.0)
         c.step(sc.q0)
         assert c.last.kind == kind, (v, c.last)
 
@@ -102,17 +115,24 @@ def test_with_no_halving_allowed_the_full_step_is_still_tried(monkeypatch):
     assert c.last.kind == "nominal" and c.last.cuts == 0
     assert np.max(np.abs(qd) / c.limits.velocity) == pytest.approx(1.0)
     # The tracking law: the first cut is the whole target, and with no other allowed the
-    # whole target is still taken.
+    # whole target is still taken (the Python tick reads the module's CUTS).
     assert controller_module.CUTS[0] == 1.0
     monkeypatch.setattr(controller_module, "CUTS", (1.0,))
-    c = Controller(problem, rate=100.0, filter="none")
+    c = _controller(problem, False, rate=100.0, filter="none")
     c.step(q0)
     assert c.last.kind == "nominal" and c.last.cuts == 0
     d_target = c.last.target
     monkeypatch.undo()
-    ref = Controller(problem, rate=100.0, filter="none")
+    ref = _controller(problem, False, rate=100.0, filter="none")
     ref.step(q0)
     np.testing.assert_array_equal(d_target, ref.last.target)
+    # The fused tick's cuts are the same (compiled in: they cannot be patched), so its
+    # first check is of the whole target too, and it takes the same target.
+    assert tc.CUTS == controller_module.CUTS
+    f = _controller(problem, True, rate=100.0, filter="none")
+    f.step(q0)
+    assert f.last.kind == "nominal" and f.last.cuts == 0
+    np.testing.assert_allclose(f.last.target, ref.last.target, rtol=0, atol=1e-12)
 
 
 def test_a_refused_target_is_cut_back_within_the_limits(wall):
@@ -127,15 +147,16 @@ def test_a_refused_target_is_cut_back_within_the_limits(wall):
 # -- joint limits ---------------------------------------------------------------------------
 
 
+@TICKS
 @pytest.mark.parametrize("side", [+1, -1])
-def test_the_retreat_from_a_joint_limit_goes_inward(side):
+def test_the_retreat_from_a_joint_limit_goes_inward(side, fused):
     # Joint 3 starts inside the joint-limit barrier's pole (0.05 rad from its limit): the
     # tick recovers, and its target and command turn the joint back inside.
     chain = PlanarChain(0.25, n_links=4, lower=np.full(4, -2.0), upper=np.full(4, 2.0))
     q0 = np.array([np.pi / 2, 0.3, side * (2.0 - 0.02), -0.3])
     sc = build_problem(chain, np.array([[3.0, 3.0]]), R, np.array([0.3, 0.8]), q0,
                        rho0=RHO0, self_collision=False, limits=(0.05, 0.3), profile="paper_c2")
-    c = Controller(sc.problem, rate=1000.0)
+    c = _controller(sc.problem, fused, rate=1000.0)
     qd = c.step(q0)
     assert c.last.kind == "recovery"
     assert -side * c.last.target[2] > 0.0
@@ -295,7 +316,7 @@ def test_a_looping_path_is_where_it_was_after_many_periods():
 # -- limits on every path, the braking rule, the safe stop ---------------------------------
 
 
-def _wall(rate=1000.0, duration=0.95, **kw):
+def _wall(fused, rate=1000.0, duration=0.95, **kw):
     """A stretched chain driven at full speed into a circle sitting on its goal.
 
     No filter and a weak repulsion, a high gain: nothing but the track check keeps the
@@ -306,16 +327,16 @@ def _wall(rate=1000.0, duration=0.95, **kw):
     c = np.array([0.55, 0.6])
     sc = build_problem(chain, c[None], 0.15, c, q0, rho0=RHO0, k_rep=1e-6,
                        self_collision=False, profile="paper_c2")
-    ctl = Controller(sc.problem, rate=rate, filter="none", gain=20.0,
-                     max_joint_acceleration=10.0, **kw)
+    ctl = _controller(sc.problem, fused, rate=rate, filter="none", gain=20.0,
+                      max_joint_acceleration=10.0, **kw)
     res = simulate(sc.problem, q0, ctl, duration=duration, tolerance=1e-3)
     return sc, ctl, res
 
 
-@pytest.fixture(scope="module")
-def wall():
-    """The wall run (shared: it is the slowest)."""
-    return _wall()
+@pytest.fixture(scope="module", params=[True, False], ids=["fused", "python"])
+def wall(request):
+    """The wall run on either tick (shared: it is the slowest)."""
+    return _wall(request.param)
 
 
 def _no_braking(monkeypatch):
@@ -335,14 +356,19 @@ def _no_braking(monkeypatch):
     monkeypatch.setattr(otg, "build_track", tick_only)
 
 
-def test_the_braking_rule_keeps_the_arm_out_of_a_wall_it_meets_at_full_speed(wall, monkeypatch):
+def test_the_braking_rule_keeps_the_arm_out_of_a_wall_it_meets_at_full_speed(wall):
     sc, ctl, res = wall
     assert np.max(np.abs(res.qd_cmd[:, 0])) == pytest.approx(1.0)  # it did come at full speed
     assert res.violations == 0 and res.min_clearance > 0.0
     assert "safe_stop" in res.kinds and "cut" in res.kinds
-    # The same run with the check proving the tick only: the arm cannot brake in time.
+
+
+def test_without_the_braking_part_of_the_check_the_arm_enters_the_wall(monkeypatch):
+    # The same run with the check proving the tick only (the Python tick, whose generator
+    # can be patched): the arm cannot brake in time. So the wall is a scene where the
+    # braking rule is what keeps rho0.
     _no_braking(monkeypatch)
-    _, _, blind = _wall()
+    _, _, blind = _wall(False)
     assert blind.violations > 0 and blind.min_clearance < 0.0
 
 
@@ -361,12 +387,12 @@ def test_a_safe_stop_commands_the_braking_profile_never_a_jump_to_zero(wall):
         assert np.all(np.sign(after[fast]) == np.sign(before[fast]))
 
 
-def _moving_run(center, velocity, rate, duration):
+def _moving_run(center, velocity, rate, duration, fused):
     sc = _upright(center)
     problem = sc.problem
     motion = WorldMotion(problem.world, {0: ConstantVelocity(np.array(center, dtype=float),
                                                              np.array(velocity, dtype=float))})
-    ctl = Controller(problem, rate=rate)
+    ctl = _controller(problem, fused, rate=rate)
     return ctl, simulate(problem, sc.q0, ctl, motion=motion, duration=duration, tolerance=1e-6)
 
 
@@ -379,8 +405,9 @@ def _moving_run(center, velocity, rate, duration):
         ((0.6, 0.4), (-1.5, 0.0), 200.0, 0.8, ("safe_stop", "recovery")),
     ],
 )
-def test_every_path_is_within_the_limits(center, velocity, rate, duration, kinds):
-    ctl, res = _moving_run(center, velocity, rate, duration)
+@TICKS
+def test_every_path_is_within_the_limits(center, velocity, rate, duration, kinds, fused):
+    ctl, res = _moving_run(center, velocity, rate, duration, fused)
     for kind in kinds:
         ticks = [k for k, x in enumerate(res.kinds) if x == kind]
         assert ticks, (kind, set(res.kinds))
