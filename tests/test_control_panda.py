@@ -1,4 +1,4 @@
-"""Issue 15's test: a sphere at 1.0 m/s aimed at the elbow of a Panda holding its pose.
+"""Issue 15's tests on a Panda: a 1.0 m/s sphere at the elbow, and an infeasible tick.
 
 The arm must move before the sphere enters the influence distance rho1 of any link, and
 keep rho0 for the whole run; with the prediction off (``control.horizon = 0``) the same
@@ -81,3 +81,56 @@ def test_a_fast_sphere_at_the_elbow_is_avoided_because_it_is_predicted(fused):
     _, blind, rho_blind = _run(horizon=0.0, fused=fused)
     assert rho_blind.min() - rho0 < 0.0
     assert blind.violations > 0
+
+
+def _sphere_at_elbow(gap: float, speed: float):
+    """The Panda at panda_crossing's start, a sphere on the elbow's +y side coming in.
+
+    The sphere's centre is on the line y through the elbow, placed (by bisection on the
+    problem's own clearance) so that the arm's smallest clearance is ``gap`` [m].
+    """
+    from newtonapf.robots import load_robot
+
+    d = copy.deepcopy(read_toml("scenes/panda_crossing.toml"))
+    robot = load_robot("panda")
+    elbow = robot.state(np.array(d["robot"]["q0"])).T_world_joint[4, :3, 3]
+    u = np.array([0.0, 1.0, 0.0])
+    d["obstacles"] = [{"type": "sphere", "center": (elbow + 0.6 * u).tolist(),
+                       "radius": RADIUS, "velocity": (-speed * u).tolist()}]
+    d["control"] = {"rate": 1000}
+    sc = scene_from_dict(d)
+    world = sc.problem.world
+    lo, hi = 0.0, 0.6
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        world.update(positions=(elbow + mid * u)[None])
+        c = sc.problem.evaluate(sc.q0, value=False).clearance.minimum
+        lo, hi = (mid, hi) if c < gap else (lo, mid)
+    world.update(positions=(elbow + hi * u)[None])
+    return sc
+
+
+@pytest.mark.parametrize("fused", [True, False], ids=["fused", "python"])
+def test_an_infeasible_tick_on_a_panda_is_counted_and_its_command_sent(fused):
+    # 30 mm of clearance closing at 3 m/s: no joint speed within the Panda's limits opens
+    # it that fast, the hard row cannot be met. At 0.05 m/s the same tick is feasible.
+    from newtonapf.control import Controller
+
+    for speed, infeasible in ((3.0, 1), (0.05, 0)):
+        sc = _sphere_at_elbow(0.03, speed)
+        ev = sc.problem.evaluate(sc.q0)
+        assert ev.clearance.minimum == pytest.approx(0.03, abs=1e-6)
+        c = Controller(sc.problem, rate=1000.0, fused=fused)
+        assert (c.fused is not None) is fused
+        qd = c.step(sc.q0)
+        assert c.infeasible_ticks == infeasible, speed
+        assert np.all(np.isfinite(qd)) and np.any(qd != 0.0)
+    # The least-violating target of the fast tick moves the closest point away.
+    sc = _sphere_at_elbow(0.03, 3.0)
+    c = Controller(sc.problem, rate=1000.0, fused=fused)
+    c.step(sc.q0)
+    ev = sc.problem.evaluate(sc.q0)
+    con = ev.prox.obstacle
+    k = int(np.argmin(con.rho))
+    jac = ev.state.point_jacobians(con.link[k:k + 1], con.point[k:k + 1])[0]
+    assert con.normal[k] @ (jac @ c.last.target) > 0.0
