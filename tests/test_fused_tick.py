@@ -112,3 +112,18 @@ def test_a_moving_sphere_equals_too():
                          {0: ConstantVelocity(start[0], np.array([0.0, -0.6, 0.0]))})
     a, b = _both(problem, motion, scene.q0, 120, 100.0)
     _assert_same(a, b)
+
+
+def test_an_allowed_moving_sphere_equals_too():
+    # The sphere sweeps past the hand, which may touch it: neither tick builds a hard
+    # or a soft row for that pair (the Python filter reads World.allowed, the fused
+    # tick the obstacle table's flags), and both make the same decisions.
+    pytest.importorskip("pinocchio")
+    scene = load_scene("scenes/iiwa_spheres.toml")
+    problem = scene.problem
+    problem.world.allow("iiwa_link_[67]", 0)
+    start = problem.world.obstacle_positions()
+    motion = WorldMotion(problem.world,
+                         {0: ConstantVelocity(start[0], np.array([0.0, -0.6, 0.0]))})
+    a, b = _both(problem, motion, scene.q0, 120, 100.0)
+    _assert_same(a, b)

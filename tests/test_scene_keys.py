@@ -43,8 +43,10 @@ IIWA = {"robot": {"type": "urdf", "model": "iiwa14"}, "goal": {"position": [0.4,
 IIWA_FILE = {"robot": {"type": "urdf", "urdf": urdf_path("iiwa14"), "q0": "middle",
                        "allowed_collisions": [list(p) for p in DEFAULT_ALLOWED["iiwa14"]]},
              "goal": {"position": [0.4, 0.0, 0.6]}}
+ALLOWED = {**PLANAR, "obstacles": [{"center": [1.0, 1.0], "radius": 0.1, "name": "post"}],
+           "allowed": [{"link": "link 3", "obstacle": 0}]}
 BASES = {"planar": PLANAR, "limited": LIMITED, "chain": CHAIN, "iiwa": IIWA,
-         "iiwa_file": IIWA_FILE}
+         "iiwa_file": IIWA_FILE, "allowed": ALLOWED}
 
 
 # ---------------------------------------------------------------- the docs' tables
@@ -151,6 +153,7 @@ TABLES: dict[str, Callable[[], set[str]]] = {
     "solver": lambda: accepted(PLANAR, ("solver",)),
     "solver.damping": lambda: accepted(PLANAR, ("solver", "damping")),
     "control": lambda: accepted(PLANAR, ("control",)),
+    "allowed": lambda: accepted(ALLOWED, ("allowed", 0)),
 }
 """Every table the loader reads, but the robot and obstacle types (probed per type)."""
 
@@ -211,7 +214,7 @@ def test_a_typo_in_a_sphere_lists_every_valid_key():
     scene["obstacles"] = [{"type": "halfspace", "normal": [0, 0, 1], "offset": -1, "vel": 1}]
     with pytest.raises(UnknownNameError) as info:
         scene_from_dict(scene)
-    assert set(info.value.choices) == {"type", "normal", "offset", "point"}
+    assert set(info.value.choices) == {"type", "normal", "offset", "point", "name"}
 
 
 # ---------------------------------------------------------------- every key, loaded
@@ -329,6 +332,19 @@ EXAMPLES: dict[tuple[str, ...], tuple[str, Patch, Check]] = {
                                 lambda s: s.problem.goal_fields[1].k_ori == 0.5),
     ("obstacles", "type"): ("planar", {"obstacles": [{"type": "circle", **CIRCLE}]},
                             lambda s: _first(s)["type"] == "circle"),
+    ("obstacles", "name"): ("planar", {"obstacles": [{**CIRCLE, "name": "post"}]},
+                            lambda s: s.problem.world.names == ["post"]),
+    ("top", "allowed"): ("planar", {"obstacles": [CIRCLE],
+                                    "allowed": [{"link": "link 3", "obstacle": 0}]},
+                         lambda s: s.problem.world.allowed[:, 0].tolist() == [False, False,
+                                                                                True]),
+    ("allowed", "link"): ("allowed", {"allowed": [{"link": "link [12]", "obstacle": 0}]},
+                          lambda s: s.problem.world.allowed[:, 0].tolist() == [True, True,
+                                                                               False]),
+    ("allowed", "obstacle"): (
+        "allowed", {"obstacles": [CIRCLE, {**CIRCLE, "center": [-1.0, 1.0], "name": "b"}],
+                    "allowed": [{"link": "link 3", "obstacle": "b"}]},
+        lambda s: s.problem.world.allowed[2].tolist() == [False, True]),
     ("obstacles[circle]", "center"): ("planar", {"obstacles": [CIRCLE]},
                                       lambda s: _first(s)["center"] == [1.0, 1.0]),
     ("obstacles[circle]", "radius"): ("planar", {"obstacles": [CIRCLE]},

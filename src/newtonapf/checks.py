@@ -149,6 +149,7 @@ def check_goal_reachable(problem: Any, tolerance: float) -> None:
             rho, _ = group.contacts(point, point, np.zeros(1), 2.0 * margin, offset)
         rho = np.asarray(rho, dtype=float).reshape(-1)
         near = np.nonzero(rho <= margin)[0]
+        near = near[~problem.world.allowed[i, offset + near]]  # the link may touch those
         if near.size:
             j = int(near[np.argmin(rho[near])])
             raise UnreachableGoalError(

@@ -239,7 +239,7 @@ class Problem:
                 "robot.q0",
                 f"start is in collision: {self.robot.link_name(li)} is "
                 f"{c.pairs[li, oi] + self.rho0:.4g} m "
-                f"from obstacles[{oi}], inside rho0 = {self.rho0:.4g} m",
+                f"from {self.world.label(int(oi))}, inside rho0 = {self.rho0:.4g} m",
                 float(c.pairs.min()),
             )
         if c.self_pairs.size and c.self_pairs.min() <= 0:

@@ -143,7 +143,8 @@ def closest_approach(result: PlanResult, problem: Problem) -> tuple[Closest, Clo
         best, pair = math.inf, None
         if obstacle.size:
             li, oi = np.unravel_index(int(np.argmin(obstacle)), obstacle.shape)
-            best, pair = float(obstacle[li, oi]), f"{robot.link_name(li)}/obstacles[{oi}]"
+            best = float(obstacle[li, oi])
+            pair = f"{robot.link_name(li)}/{problem.world.label(int(oi))}"
         if own.size and float(own.min()) < best:
             k = int(np.argmin(own))
             a, b = problem.world.pairs[k]
@@ -156,7 +157,7 @@ def closest_approach(result: PlanResult, problem: Problem) -> tuple[Closest, Clo
             return math.inf, None
         li = obstacle.shape[0] - 1
         oi = int(np.argmin(obstacle[li]))
-        return float(obstacle[li, oi]), f"{robot.link_name(li)}/obstacles[{oi}]"
+        return float(obstacle[li, oi]), f"{robot.link_name(li)}/{problem.world.label(oi)}"
 
     n = result.q.shape[0]
     links = result.clearance_links.reshape(n, -1)

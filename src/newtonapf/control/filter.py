@@ -98,12 +98,6 @@ class SafetyFilter:
         """Obstacle index -> (K, d) its reference point at K instants from now to
         ``now + horizon``: its known motion (a scene's ``path``). Obstacles not in it are
         predicted at constant velocity."""
-        spheres, offset = [], 0
-        for group in problem.world.obstacles:
-            if isinstance(group, Spheres):
-                spheres.append((offset, group))
-            offset += group.count
-        self._spheres = spheres
 
     def __call__(self, ev: Evaluation, nominal: np.ndarray, lo: np.ndarray,
                  hi: np.ndarray) -> FilterResult:
@@ -181,7 +175,7 @@ class SafetyFilter:
                     default=problem.rho0)
         rows, bounds = [], []
         nl = seg_a.shape[0]
-        for offset, group in self._spheres:
+        for offset, group in _spheres(problem.world):
             idx = np.arange(offset, offset + group.count)
             moving = np.linalg.norm(v_obs[idx], axis=1) > 0.0
             for j_local in np.nonzero(moving)[0]:
@@ -193,7 +187,9 @@ class SafetyFilter:
                     diff = p - o
                     dist = np.linalg.norm(diff, axis=1)
                     h = dist - radii - group.radii[j_local] - problem.rho0
-                    near = np.nonzero(h < reach - problem.rho0)[0]
+                    # Allowed pairs get no row (World.allowed).
+                    near = np.nonzero((h < reach - problem.rho0)
+                                      & ~problem.world.allowed[:, j])[0]
                     if not near.size:
                         continue
                     n = diff[near] / np.maximum(dist[near], 1e-12)[:, None]
@@ -213,6 +209,16 @@ class SafetyFilter:
         if pts is not None:
             return [(pts[k], pts[k + 1]) for k in range(pts.shape[0] - 1)]
         return [(center, center + v * self.horizon)]
+
+
+def _spheres(world) -> list[tuple[int, Spheres]]:
+    """(first index, group) of every sphere group, read per tick (World.add may add one)."""
+    out, offset = [], 0
+    for group in world.obstacles:
+        if isinstance(group, Spheres):
+            out.append((offset, group))
+        offset += group.count
+    return out
 
 
 def _across(axis: np.ndarray, link: np.ndarray) -> np.ndarray:

@@ -95,16 +95,21 @@ class FusedTick:
         self.cfg = cfg
         self.filter = filt
         self.mem = np.zeros(nq + 2)
-        m = problem.world.n_obstacles
-        self.lam = np.zeros(max(1, nq * m + len(problem.world.pairs)
-                                + m * nq * (FORECAST_SAMPLES - 1)) + 2 * nq)
         self.nlam = np.zeros(1, dtype=np.int64)
-        self.forecast = np.zeros((m, FORECAST_SAMPLES, problem.robot.dim))
-        self.has_forecast = np.zeros(m, dtype=np.bool_)
+        self._size(problem.world.n_obstacles)
         self.target = np.zeros(nq)
         self.info = np.zeros(6)
         self.raw: tuple | None = None
         self._q = np.zeros(nq)
+
+    def _size(self, m: int) -> None:
+        """The arrays sized by the number of obstacles ``m`` (again after World.add/remove)."""
+        nq, problem = self.problem.nq, self.problem
+        self.lam = np.zeros(max(1, nq * m + len(problem.world.pairs)
+                                + m * nq * (FORECAST_SAMPLES - 1)) + 2 * nq)
+        self.nlam[0] = 0
+        self.forecast = np.zeros((m, FORECAST_SAMPLES, problem.robot.dim))
+        self.has_forecast = np.zeros(m, dtype=np.bool_)
 
     def reset(self) -> None:
         """Forget the direction's memory and the filter's multipliers."""
@@ -128,6 +133,8 @@ class FusedTick:
         """
         k = self.kernel
         k._sync()
+        if self.forecast.shape[0] != self.problem.world.n_obstacles:
+            self._size(self.problem.world.n_obstacles)  # World.add or remove since
         self._q[:] = q
         if self.filter is not None:
             self._forecast()

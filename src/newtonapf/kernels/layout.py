@@ -24,6 +24,13 @@ The pose is centre (or position) plus rotation, and the shape is in the obstacle
 frame, so moving or rotating an obstacle only rewrites its row (a repack), never the
 hull table.
 
+Allowed pairs (:attr:`newtonapf.geometry.proximity.World.allowed`) ride in the table:
+a table wider than :data:`WIDTH` has, per obstacle, one column per link capsule at
+``[ALLOWED, ALLOWED + L)``, 1.0 where that link may touch the obstacle. The kernels then
+give the pair an infinite distance, so no field, check or filter row sees it; a table of
+:data:`WIDTH` columns allows nothing. The flags travel with the rows, so every copy of
+the table (a translated one in the tick's check) keeps them.
+
 ``hull`` (K, 4): vertex rows ``(x, y, z, 0)`` in the mesh's frame [m], plane rows
 ``(nx, ny, nz, offset)`` (unit outward normal, ``n . x <= offset`` inside), edge rows
 ``(ux, uy, uz, 0)`` (unit edge directions, one per parallel class).
@@ -48,3 +55,5 @@ VERTS, NVERTS, PLANES, NPLANES, EDGES, NEDGES = 22, 23, 24, 25, 26, 27
 SWEEP = 28
 WIDTH = 31
 """Columns of one obstacle row."""
+ALLOWED = WIDTH
+"""First allowed-pair column, when the table has them (see above)."""

@@ -88,7 +88,8 @@ class ObstaclePacker:
         self.hull = np.ascontiguousarray(np.concatenate(rows), dtype=float)
         self._template = (np.concatenate(blocks) if blocks else np.zeros((0, lay.WIDTH)))
 
-    def rows(self, groups: Sequence[Any], sweeps: np.ndarray | None = None) -> np.ndarray:
+    def rows(self, groups: Sequence[Any], sweeps: np.ndarray | None = None,
+             allowed: np.ndarray | None = None) -> np.ndarray:
         """(M, :data:`~newtonapf.kernels.layout.WIDTH`) the obstacles as they stand now.
 
         A fresh array (an evaluation in another thread may still read the last one).
@@ -97,6 +98,8 @@ class ObstaclePacker:
             groups: The groups given to the constructor, in the same order.
             sweeps: (M, 3) per obstacle the translation sweep [m] (see
                 :func:`newtonapf.kernels.obstacles.obstacle_distance`); zero when None.
+            allowed: (L, M) the allowed link/obstacle pairs; when any is, the table gets
+                L more columns (see :data:`~newtonapf.kernels.layout.ALLOWED`).
         """
         from newtonapf.geometry.coal_obstacles import Boxes, Capsules, Meshes
         from newtonapf.geometry.obstacles import Spheres
@@ -121,4 +124,6 @@ class ObstaclePacker:
                 out[rows, lay.MARGIN] = g.exact_margin
         if sweeps is not None:
             out[:, lay.SWEEP:lay.SWEEP + 3] = sweeps
+        if allowed is not None and np.any(allowed):
+            out = np.ascontiguousarray(np.hstack((out, np.asarray(allowed, dtype=float).T)))
         return out

@@ -7,7 +7,10 @@ a flat struct-of-arrays view of the problem (:class:`PlanarData`):
 - ``chain`` (4, N): link lengths [m], capsule radii [m], lower and upper joint limits
   [rad] (+-inf where none);
 - ``base`` (2,): joint 1 [m]; ``cum`` (N + 1,): cumulative link length [m];
-- ``obst`` (M, 3): circle centre x, y and radius [m];
+- ``obst`` (M, 3) or (M, 3 + N): circle centre x, y and radius [m], then, when wider,
+  per link a flag at :data:`ALLOWED` + i: 1.0 where link i may touch the circle (an
+  allowed pair, given an infinite distance; see
+  :attr:`newtonapf.geometry.proximity.World.allowed`);
 - ``pairs`` (P, 2): self-collision link pairs;
 - ``fkind`` (F,), ``fpar`` (F, 4), ``flim`` (F, 2, N): the repulsion fields in the
   problem's order, kind (:data:`OBSTACLE`, :data:`SELF`, :data:`LIMITS`), packed
@@ -34,6 +37,8 @@ from newtonapf.kernels.geometry import project_point, segment_segment
 from newtonapf.kernels.suffix import planar_pairs_hessian, planar_points_hessian
 
 OBSTACLE, SELF, LIMITS = 0, 1, 2
+ALLOWED = 3
+"""First allowed-pair column of a wide ``obst`` table."""
 (K_ATT, GOAL_X, GOAL_Y, RHO0, SELF_RHO0, REACH, SELF_REACH, HAS_LIMITS, JOINT_RHO0,
  JOINT_POLE) = range(10)
 
@@ -81,10 +86,14 @@ def clearances(
     rho0 = sc[RHO0]
     safe = True
     m = obst.shape[0]
+    flags = obst.shape[1] > ALLOWED
     for i in range(n):
         ax, ay = joints[i, 0], joints[i, 1]
         bx, by = joints[i + 1, 0], joints[i + 1, 1]
         for o in range(m):
+            if flags and obst[o, ALLOWED + i] != 0.0:
+                orho[i, o] = np.inf
+                continue
             cx, cy = obst[o, 0], obst[o, 1]
             t = project_point(ax, ay, 0.0, bx, by, 0.0, cx, cy, 0.0)
             dx = ax + t * (bx - ax) - cx

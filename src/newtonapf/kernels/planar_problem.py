@@ -157,9 +157,10 @@ class PlanarKernel:
         centers = [g.centers for g in world.obstacles]
         radii = [g.radii for g in world.obstacles]
         if centers:
-            self.obst = np.ascontiguousarray(
-                np.column_stack((np.concatenate(centers), np.concatenate(radii))), dtype=float
-            )
+            cols = [np.concatenate(centers), np.concatenate(radii)]
+            if world.allowed.any():  # the flags of newtonapf.kernels.planar.ALLOWED
+                cols.append(world.allowed.T.astype(float))
+            self.obst = np.ascontiguousarray(np.column_stack(cols), dtype=float)
         self._version = version
 
     @staticmethod
@@ -209,8 +210,8 @@ class PlanarKernel:
         """See :meth:`newtonapf.problem.Problem.model`."""
         st = ev.state
         self._sync()
-        if not isinstance(st, KernelPlanarState):
-            st = self.evaluate(st.q, False).state
+        if not isinstance(st, KernelPlanarState) or st.kernel_orho.shape[1] != self.obst.shape[0]:
+            st = self.evaluate(st.q, False).state  # another path's, or before World.add
         shape = (st.kernel_rows if hessian else 0, self.nq)
         rows, drows = self._pool.zeros(*shape), self._pool.zeros(*shape)
         value, g, h, scale = kp.model(
@@ -223,11 +224,11 @@ class PlanarKernel:
     def step_clear(self, start, dq: np.ndarray, max_evals: int) -> tuple[bool, int]:
         """The conservative advancement of the step check, short of the end point."""
         st = start.state
-        if not isinstance(st, KernelPlanarState):
+        self._sync()
+        if not isinstance(st, KernelPlanarState) or st.kernel_orho.shape[1] != self.obst.shape[0]:
             start = self.evaluate(st.q, False)
             st = start.state
         c = start.clearance
-        self._sync()
         return kp.step_check(
             st.kernel_q, _checked(dq, self.nq), int(max_evals), st.kernel_joints,
             np.array(c.links, dtype=float), np.array(c.self_pairs, dtype=float), self.chain,

@@ -30,6 +30,7 @@ import numpy as np
 from numba import njit
 
 from newtonapf.kernels import barrier as kb
+from newtonapf.kernels import layout as lay
 from newtonapf.kernels.geometry import segment_segment
 from newtonapf.kernels.obstacles import obstacle_distance, obstacle_rho
 from newtonapf.kernels.planar import LIMITS, OBSTACLE, SELF, joint_fraction
@@ -147,8 +148,12 @@ def clearances(q, seg_a, seg_b, caps, obst, hull, pairs, lim, sc, orho, srho,
     rho0 = sc[SC_RHO0]
     reach_o = sc[SC_REACH]
     safe = True
+    flags = obst.shape[1] > lay.ALLOWED
     for i in range(n_l):
         for o in range(m):
+            if flags and obst[o, lay.ALLOWED + i] != 0.0:
+                orho[i, o] = np.inf  # an allowed pair: see newtonapf.kernels.layout
+                continue
             r = obstacle_rho(obst, hull, o, seg_a[i, 0], seg_a[i, 1], seg_a[i, 2],
                              seg_b[i, 0], seg_b[i, 1], seg_b[i, 2], caps[i, 6], reach_o)
             orho[i, o] = r

@@ -129,8 +129,10 @@ class SpatialKernel:
         if np.array_equal(self.after, np.triu(np.ones((n, n)), 1)):
             self.sc[ks.SC_AFTER_SERIAL] = 1.0
         self._packer = ObstaclePacker(problem.world.obstacles)
+        self._layout = getattr(problem.world, "layout", 0)
         self.hull = self._packer.hull
-        self.obst = self._packer.rows(problem.world.obstacles)
+        self.obst = self._packer.rows(problem.world.obstacles,
+                                      allowed=problem.world.allowed)
         self._version = None
         self._sync()
         self._pool = RowPool()
@@ -203,13 +205,20 @@ class SpatialKernel:
     def _sync_obstacles(self) -> None:
         """Re-read the obstacles after :meth:`World.update` moved them (or at the start).
 
-        Only the rows are rewritten (poses, bounding spheres); the hull table stays.
+        Only the rows are rewritten (poses, bounding spheres); the hull table stays,
+        unless an edit changed the layout (:attr:`World.layout`: an obstacle added,
+        removed or resized), which repacks everything.
         """
         world = self.problem.world
         version = getattr(world, "version", 0)
         if version == self._version:
             return
-        self.obst = self._packer.rows(world.obstacles)
+        layout = getattr(world, "layout", 0)
+        if layout != self._layout:  # added, removed or resized: the table is repacked
+            self._packer = ObstaclePacker(world.obstacles)
+            self.hull = self._packer.hull
+            self._layout = layout
+        self.obst = self._packer.rows(world.obstacles, allowed=world.allowed)
         self._version = version
 
     def kernels(self) -> list:
@@ -242,7 +251,9 @@ class SpatialKernel:
         return make_evaluation(state, KernelProximity(self.problem, state), float(u), clearance)
 
     def _own(self, ev):
-        if not isinstance(ev.state, self._state):
+        """``ev``, or a fresh evaluation if another path made it or the world changed size."""
+        if (not isinstance(ev.state, self._state)
+                or ev.state.kernel_orho.shape[1] != self.problem.world.n_obstacles):
             ev = self.evaluate(ev.state.q, False)
         return ev
 

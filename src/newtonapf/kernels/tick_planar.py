@@ -111,11 +111,17 @@ def _across(ux, uy, lx, ly):
 
 @njit(cache=True, nogil=True)
 def _sweep_segment(joints, chain, rho0, sweep_reach, gamma, a0x, a0y, a1x, a1y, radius,
-                   vx, vy, rows, b, r):
-    """Soft rows of every link near one segment of a moving circle's predicted path."""
+                   vx, vy, rows, b, r, obst, o):
+    """Soft rows of every link near one segment of circle ``o``'s predicted path.
+
+    Links allowed to touch it (``obst``'s flags, see :data:`kp.ALLOWED`) get none.
+    """
     n = joints.shape[0] - 1
     row = np.zeros(n)
+    flags = obst.shape[1] > kp.ALLOWED
     for i in range(n):
+        if flags and obst[o, kp.ALLOWED + i] != 0.0:
+            continue
         ax, ay = joints[i, 0], joints[i, 1]
         bx, by = joints[i + 1, 0], joints[i + 1, 1]
         s, t = segment_segment(ax, ay, 0.0, bx, by, 0.0, a0x, a0y, 0.0, a1x, a1y, 0.0)
@@ -152,11 +158,11 @@ def _soft_rows(joints, obst, vel, forecast, has_forecast, chain, sc, cfg, rows, 
             for k in range(forecast.shape[1] - 1):
                 r = _sweep_segment(joints, chain, rho0, sreach, gamma, forecast[o, k, 0],
                                    forecast[o, k, 1], forecast[o, k + 1, 0],
-                                   forecast[o, k + 1, 1], obst[o, 2], vx, vy, rows, b, r)
+                                   forecast[o, k + 1, 1], obst[o, 2], vx, vy, rows, b, r, obst, o)
         else:
             r = _sweep_segment(joints, chain, rho0, sreach, gamma, obst[o, 0], obst[o, 1],
                                obst[o, 0] + vx * horizon, obst[o, 1] + vy * horizon,
-                               obst[o, 2], vx, vy, rows, b, r)
+                               obst[o, 2], vx, vy, rows, b, r, obst, o)
     return r
 
 

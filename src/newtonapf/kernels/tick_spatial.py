@@ -116,13 +116,19 @@ def _across(u, lvec):
 
 @njit(cache=True, nogil=True)
 def _sweep_segment(org, axes, seg_a, seg_b, capj, caps, rho0, sweep_reach, gamma, a0, a1,
-                   radius, vel_o, rows, b, r):
-    """Soft rows of every capsule near one segment of a moving sphere's predicted path."""
+                   radius, vel_o, rows, b, r, obst, o):
+    """Soft rows of every capsule near one segment of sphere ``o``'s predicted path.
+
+    Capsules allowed to touch it (``obst``'s flags, see :data:`lay.ALLOWED`) get none.
+    """
     n = org.shape[0]
     row = np.zeros(n)
     u = np.empty(3)
     lvec = np.empty(3)
+    flags = obst.shape[1] > lay.ALLOWED
     for i in range(seg_a.shape[0]):
+        if flags and obst[o, lay.ALLOWED + i] != 0.0:
+            continue
         s_, t_ = segment_segment(seg_a[i, 0], seg_a[i, 1], seg_a[i, 2], seg_b[i, 0],
                                  seg_b[i, 1], seg_b[i, 2], a0[0], a0[1], a0[2], a1[0], a1[1],
                                  a1[2])
@@ -130,8 +136,7 @@ def _sweep_segment(org, axes, seg_a, seg_b, capj, caps, rho0, sweep_reach, gamma
         acc = 0.0
         for a in range(3):
             p[a] = seg_a[i, a] + s_ * (seg_b[i, a] - seg_a[i, a])
-            o = a0[a] + t_ * (a1[a] - a0[a])
-            x = p[a] - o
+            x = p[a] - (a0[a] + t_ * (a1[a] - a0[a]))
             u[a] = x
             acc += x * x
         dist = np.sqrt(acc)
@@ -175,13 +180,13 @@ def _soft_rows(org, axes, seg_a, seg_b, capj, caps, obst, vel, forecast, has_for
                     a0[a] = forecast[o, k, a]
                     a1[a] = forecast[o, k + 1, a]
                 r = _sweep_segment(org, axes, seg_a, seg_b, capj, caps, rho0, sreach, gamma,
-                                   a0, a1, radius, v, rows, b, r)
+                                   a0, a1, radius, v, rows, b, r, obst, o)
         else:
             for a in range(3):
                 a0[a] = obst[o, lay.P + a]
                 a1[a] = obst[o, lay.P + a] + v[a] * horizon
             r = _sweep_segment(org, axes, seg_a, seg_b, capj, caps, rho0, sreach, gamma, a0,
-                               a1, radius, v, rows, b, r)
+                               a1, radius, v, rows, b, r, obst, o)
     return r
 
 

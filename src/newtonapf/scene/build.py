@@ -32,6 +32,7 @@ from newtonapf.fields.field import Field
 from newtonapf.fields.joint_limits import JointLimitRepulsion
 from newtonapf.fields.repulsion import ObstacleRepulsion
 from newtonapf.fields.self_collision import SelfCollisionRepulsion
+from newtonapf.geometry.allowed import allowed_mask, check_names
 from newtonapf.geometry.obstacles import ObstacleSet, Spheres
 from newtonapf.geometry.proximity import World
 from newtonapf.kinematics.base import Robot, check_link_count
@@ -239,14 +240,20 @@ def _robot(t: Any, directory: Path) -> BuiltRobot:
     return ROBOT_TYPES[kind](t, "robot", directory)
 
 
+OBSTACLE_KEYS = ("name",)
+"""Keys every obstacle takes besides ``type``, whatever its type (taken out before its
+type's builder sees the table, like the motion keys)."""
+
+
 def _obstacles(
     value: Any, built: BuiltRobot, directory: Path
-) -> tuple[list[ObstacleSet], list[dict[str, Any]], dict[int, MotionSpec]]:
+) -> tuple[list[ObstacleSet], list[dict[str, Any]], dict[int, MotionSpec], list[str | None]]:
     """Obstacle groups, one per run of consecutive obstacles of one type (keeps the order).
 
-    Motion keys (``velocity``, ``path``, ``loop``) are taken out first (see
+    Motion keys (``velocity``, ``path``, ``loop``) and ``name`` are taken out first (see
     :mod:`newtonapf.scene.motion`), so each type's builder sees the obstacle at t = 0;
-    the third result maps obstacle indices to their motions.
+    the third result maps obstacle indices to their motions, the fourth is each
+    obstacle's name (None without one).
     """
     if not isinstance(value, list):
         raise InputError(
@@ -264,10 +271,16 @@ def _obstacles(
             runs.append((kind, [(key, t)]))
     groups, configs = [], []
     specs: dict[int, MotionSpec] = {}
+    names: list[str | None] = []
     index = 0
     for kind, entries in runs:
         stripped = []
         for key, t in entries:
+            name = t.get("name")
+            if name is not None and not isinstance(name, str):
+                raise InputError(f"{key}.name", f"must be a string, got {schema.describe(name)}")
+            names.append(name)
+            t = {k: v for k, v in t.items() if k not in OBSTACLE_KEYS}
             rest, spec = split_motion(t, key, kind, built.robot.dim)
             if spec is not None:
                 specs[index] = spec
@@ -282,7 +295,11 @@ def _obstacles(
         configs.extend(out.configs)
     for i, spec in specs.items():
         configs[i] = {**configs[i], **spec.config()}
-    return groups, configs, specs
+    for i, name in enumerate(names):
+        if name is not None:
+            configs[i] = {**configs[i], "name": name}
+    check_names(names)
+    return groups, configs, specs, names
 
 
 def _build_run(
@@ -297,7 +314,7 @@ def _build_run(
         return OBSTACLE_TYPES[kind](entries, robot, directory)
     except UnknownNameError as err:
         is_key = err.field in {f"{key}.{err.name}" for key, _ in entries}
-        extra = [k for k in motion_keys(kind) if k not in err.choices]
+        extra = [k for k in (*motion_keys(kind), *OBSTACLE_KEYS) if k not in err.choices]
         if not (is_key and extra):
             raise
         raise UnknownNameError(err.field, err.name, [*err.choices, *extra]) from None
@@ -330,15 +347,19 @@ def build_problem(
     goal: Mapping[str, Any],
     field: Mapping[str, Any],
     goal_fields: tuple[Field, ...] = (),
+    allowed: np.ndarray | None = None,
+    names: Sequence[str | None] | None = None,
 ) -> Problem:
     """The problem from a robot, obstacle groups and validated, filled goal and field tables.
 
     ``goal_fields`` are goal terms besides the position attraction (see
-    :class:`BuiltGoal`).
+    :class:`BuiltGoal`); ``allowed`` (L, M) and ``names`` (M,) are the world's allowed
+    pairs and obstacle names (see :class:`World`).
     """
     repulsion = field["repulsion"]
     self_cfg, jl_cfg = field["self_collision"], field["joint_limits"]
-    world = World(robot, obstacles, self_collision=self_cfg["enabled"])
+    world = World(robot, obstacles, self_collision=self_cfg["enabled"], allowed=allowed,
+                  names=names)
     with keyed(KEYS), warnings.catch_warnings():
         if not jl_cfg["enabled"]:  # the scene said so: no need to warn
             warnings.simplefilter("ignore", JointLimitWarning)
@@ -493,7 +514,8 @@ def scene_from_dict(
     t = schema.check_top(d, source)
     directory = path.parent if path is not None else Path.cwd()
     built = _robot(t["robot"], directory)
-    groups, obstacle_cfgs, specs = _obstacles(t.get("obstacles", []), built, directory)
+    groups, obstacle_cfgs, specs, names = _obstacles(t.get("obstacles", []), built, directory)
+    allowed_cfg = schema.check_allowed(t.get("allowed", []))
     field = schema.check_field(t.get("field", {}))
     _fill_gains(field)
     solver = schema.check_solver(t.get("solver", {}))
@@ -505,7 +527,9 @@ def scene_from_dict(
     if bg.orientation_tolerance is not None:
         solver["orientation_tolerance"] = bg.orientation_tolerance
     name = t.get("name", Path(source).stem if path is not None else source)
-    problem = build_problem(bg.robot, groups, goal, field, bg.goal_fields)
+    allowed = allowed_mask(bg.robot, names,
+                           [(a["link"], a["obstacle"]) for a in allowed_cfg])
+    problem = build_problem(bg.robot, groups, goal, field, bg.goal_fields, allowed, names)
     settings = build_settings(solver, goal["tolerance"])
     with np.errstate(all="ignore"):  # An overflow is diagnosed below, by key.
         problem.check_start(built.q0)
@@ -522,6 +546,7 @@ def scene_from_dict(
     config = {
         "name": name, "robot": built.config, "goal": goal, "obstacles": obstacle_cfgs,
         "field": field, "solver": solver, "control": dataclasses.asdict(control),
+        "allowed": allowed_cfg,
     }
     return Scene(name, path, problem, built.q0, settings, config, motion, control)
 

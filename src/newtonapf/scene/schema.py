@@ -35,7 +35,9 @@ from newtonapf.solver.newton import Damping
 from newtonapf.solver.policies import METHODS, POLICIES
 from newtonapf.solver.run import SolverSettings
 
-TOP_KEYS = ("name", "robot", "goal", "obstacles", "field", "solver", "control")
+TOP_KEYS = ("name", "robot", "goal", "obstacles", "field", "solver", "control", "allowed")
+ALLOWED_KEYS = ("link", "obstacle")
+"""Keys of an ``[[allowed]]`` entry (see :mod:`newtonapf.geometry.allowed`)."""
 HESSIANS = ("paper", "full")
 # SolverSettings fields that are not [solver] keys: damping is the [solver.damping] table,
 # tolerance is goal.tolerance.
@@ -237,6 +239,31 @@ def check_top(scene: Any, source: str) -> dict[str, Any]:
     if "name" in t and not isinstance(t["name"], str):
         raise InputError("name", f"must be a string, got {describe(t['name'])}")
     return t
+
+
+def check_allowed(value: Any) -> list[dict[str, Any]]:
+    """The ``[[allowed]]`` entries: each a ``link`` (name or glob) and an ``obstacle``.
+
+    Only the types are checked here; the names are resolved against the robot and the
+    obstacles by :func:`newtonapf.geometry.allowed.allowed_mask`.
+    """
+    if not isinstance(value, list):
+        raise InputError("allowed", "must be an array of tables ([[allowed]]), got "
+                         f"{describe(value)}")
+    out = []
+    for k, entry in enumerate(value):
+        key = f"allowed[{k}]"
+        t = table(entry, key, ALLOWED_KEYS, required=ALLOWED_KEYS,
+                  what={"link": "a link name or glob", "obstacle": "an index or a name"})
+        if not isinstance(t["link"], str):
+            raise InputError(f"{key}.link", f"must be a string, a link name or glob; got "
+                             f"{describe(t['link'])}")
+        o = t["obstacle"]
+        if not (isinstance(o, str) or (isinstance(o, int) and not isinstance(o, bool))):
+            raise InputError(f"{key}.obstacle", "must be an obstacle's index (an integer) "
+                             f"or name (a string), got {describe(o)}")
+        out.append({"link": t["link"], "obstacle": o})
+    return out
 
 
 def check_goal(value: Any, dim: int) -> dict[str, Any]:
