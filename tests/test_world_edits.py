@@ -153,3 +153,25 @@ def test_bad_edits_are_refused_in_one_line():
         with pytest.raises(InputError) as info:
             call()
         assert text in str(info.value), str(info.value)
+
+
+def test_a_controller_keeps_ticking_after_an_add_and_a_remove():
+    # The fused tick's arrays are sized by the number of obstacles: it resizes them.
+    from newtonapf.control import Controller
+
+    scene = _scene()
+    ctl = Controller(scene.problem, rate=100.0)
+    q = scene.q0.copy()
+    for k in range(6):
+        if k == 2:
+            scene.problem.world.add(Spheres(np.array([[0.3, -0.2, 0.9]]), 0.04))
+        if k == 4:
+            scene.problem.world.remove("ball")
+        ctl.step(q)
+        q = ctl.command.q.copy()
+        m = scene.problem.world.n_obstacles
+        assert ctl.last.evaluation.clearance.pairs.shape[1] == m
+        assert np.isfinite(ctl.last.clearance)
+        if ctl.fused is not None:
+            assert ctl.fused.forecast.shape[0] == m
+        assert np.all(np.isfinite(q))
