@@ -4,6 +4,22 @@ Usage (in the ``compare`` environment, which has roboticstoolbox):
 
     python benchmarks/compare_neo.py scenes/panda_crossing.toml [SCENE ...]
         [--rates 100 1000] [--duration S] [--hold] [--skip-newtonapf]
+    python benchmarks/compare_neo.py --suite suites/dynamic_fast.toml \
+        --out docs/bench/dynamic_fast/neo.parquet [--limit N] [--workers 2]
+        [--variants corrected_static corrected]
+
+**Suite mode** (``--suite``): NEO over a suite's drawn scenes (the Panda's; other robots
+are skipped: NEO's model is roboticstoolbox's Panda), each variant at the scene's own
+``control.rate``, ``duration``, ``hold`` and limits, judged at every tick exactly as
+newtonapf's controller is judged: on newtonapf's capsule model with the scene's spheres
+moved to the tick's time, obstacle and self pairs, each less its own ``rho0``
+(``Problem.evaluate(q).clearance``; a tick at or below 0 is a violation; the run's
+minimum re-measured exactly as ``newtonapf.control.simulate`` does). It writes one row
+per (scene, variant) with the bench's column names (``scene``, ``variant``, ``label``,
+``scene.*``, ``status``, ``violations``, ``min_clearance``, ``final_error``,
+``final_orientation_error``, ``time_to_goal``, ``infeasible_ticks``: the ticks whose QP
+had no solution, ...), the rows :mod:`newtonapf.bench.bands` reads beside the
+controller's.
 
 For each scene file and each rate, it runs NEO as shipped, NEO with corrected dampers
 (``neo_baseline.py``) and newtonapf's ``newtonapf.control.Controller`` with
@@ -495,10 +511,136 @@ def machine() -> str:
         vers)
 
 
+# ---------------------------------------------------------------------------------------
+# Suite mode.
+# ---------------------------------------------------------------------------------------
+
+SUITE_VARIANTS = ("corrected_static", "corrected")
+"""NEO variants run over a suite by default: the corrected rows without and with the
+obstacle's velocity in the bound."""
+
+VARIANT_LABELS = {
+    "as_shipped": "NEO as shipped",
+    "corrected": "NEO corrected + v_obs",
+    "corrected_static": "NEO corrected, no v_obs",
+}
+
+
+def judge_scene(table: Mapping[str, Any], t: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, float]:
+    """Per-tick clearance and the run's exact minimum on newtonapf's model of the scene.
+
+    Args:
+        table: The scene table.
+        t: (T,) tick times [s].
+        q: (T, 7) configurations [rad].
+
+    Returns:
+        (T,) the smallest clearance ``rho - rho0`` at each tick over obstacle and self
+        pairs (lower bounds for pairs the broad phase finds far), and the exact minimum
+        over the run [m].
+    """
+    from newtonapf.scene.build import scene_from_dict
+    from newtonapf.summary import exact_clearances, exact_run_minimum
+
+    scene = scene_from_dict(dict(table), source="neo judge")
+    problem, motion = scene.problem, scene.motion
+    lower = np.empty(len(t))
+    for k, (tk, qk) in enumerate(zip(t, q, strict=True)):
+        if motion is not None:
+            motion.apply(float(tk))
+        lower[k] = problem.evaluate(np.asarray(qk, float), value=False).clearance.minimum
+
+    def exact(k: int) -> tuple[float, None]:
+        if motion is not None:
+            motion.apply(float(t[k]))
+        obs, own = exact_clearances(problem, np.asarray(q[k], float))
+        return min(float(obs.min()) if obs.size else math.inf,
+                   float(own.min()) if own.size else math.inf), None
+
+    return lower, exact_run_minimum(lower, exact).clearance
+
+
+def neo_suite_row(job: tuple[dict[str, Any], dict[str, Any], str, int]) -> dict[str, Any]:
+    """One suite row: NEO's ``variant`` on one drawn scene, judged (see the docstring)."""
+    identity, table, variant, index = job
+    row: dict[str, Any] = {**identity, "variant": index, "label": VARIANT_LABELS[variant],
+                           "mode": "neo", "status": "ok", "error": None}
+    t0 = time.perf_counter()
+    try:
+        spec = spec_from_dict(table, Path(identity["id"]))
+        rate = float(table.get("control", {}).get("rate", 1000.0))
+        run = run_neo(spec.scenario(rate), variant)
+        lower, minimum = judge_scene(table, run.t, run.q)
+    except Exception as e:  # noqa: BLE001 - a run that raises is a failed row
+        row.update(status="error", reason="error", success=False,
+                   error=f"{type(e).__name__}: {e}".splitlines()[0])
+        row["wall_seconds"] = time.perf_counter() - t0
+        return row
+    violations = int(np.count_nonzero(lower <= 0.0))
+    row.update(
+        reason="goal" if run.reached else "duration",
+        success=bool(run.reached) and violations == 0,
+        converged=bool(run.reached), time_to_goal=run.time_to_goal,
+        final_error=float(run.final_error),
+        final_orientation_error=float(run.final_orientation_error),
+        min_clearance=float(minimum) if math.isfinite(minimum) else None,
+        violations=violations, infeasible_ticks=int(run.no_command_ticks),
+        ticks=int(len(run.t) - 1), min_distance_rtb=float(run.min_distance_rtb),
+        rate=rate, **{"latency_us.p50": run.latency(50), "latency_us.p99": run.latency(99)},
+        wall_seconds=time.perf_counter() - t0,
+    )
+    return row
+
+
+def run_suite(path: str, out: str, limit: int | None, variants: Sequence[str],
+              workers: int) -> int:
+    """NEO's rows over a suite's Panda scenes, written to ``out`` (parquet)."""
+    from newtonapf.bench.draw import draw_scene
+    from newtonapf.bench.suite import load_suite
+    from newtonapf.bench.table import write_parquet
+
+    suite = load_suite(path)
+    n = suite.count if limit is None else min(limit, suite.count)
+    jobs = []
+    skipped = 0
+    for i in range(n):
+        d = draw_scene(suite.family, suite.params, suite.seed, i)
+        if d.scene.get("robot", {}).get("model") != "panda":
+            skipped += 1
+            continue
+        identity = {"scene": i, "grid": 0, "family": suite.family.name, "seed": suite.seed,
+                    "redraws": d.redraws, **{f"scene.{k}": v for k, v in d.meta.items()}}
+        for v_index, variant in enumerate(variants):
+            jobs.append(({**identity, "id": f"s{i:06d}-neo-{variant}"}, d.scene, variant,
+                         v_index))
+    t0 = time.perf_counter()
+    if workers > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(workers) as ex:
+            rows = list(ex.map(neo_suite_row, jobs))
+    else:
+        rows = [neo_suite_row(j) for j in jobs]
+    rows.sort(key=lambda r: (r["scene"], r["variant"]))
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    write_parquet(rows, Path(out))
+    failed = sum(r["status"] != "ok" for r in rows)
+    print(f"{out}: {len(rows)} NEO runs on {n - skipped} Panda scenes of {n} ({skipped} "
+          f"skipped: not a Panda), {failed} failed, {time.perf_counter() - t0:.0f} s. "
+          f"Machine: {machine()}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Print one table per scene; exit 2 on a bad scene."""
+    """Print one table per scene, or write a suite's NEO rows; exit 2 on a bad scene."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("scenes", nargs="+", help="scene TOML files (Panda, sphere obstacles)")
+    p.add_argument("scenes", nargs="*", help="scene TOML files (Panda, sphere obstacles)")
+    p.add_argument("--suite", help="run NEO over this suite's Panda scenes (with --out)")
+    p.add_argument("--out", help="the suite mode's parquet file")
+    p.add_argument("--limit", type=int, default=None, help="the suite's first N scenes")
+    p.add_argument("--workers", type=int, default=1, help="suite mode: processes")
+    p.add_argument("--variants", nargs="+", default=list(SUITE_VARIANTS),
+                   choices=list(VARIANTS), help="suite mode: NEO variants")
     p.add_argument("--rates", type=float, nargs="+", default=[100.0, 1000.0],
                    help="control rates [Hz] (default 100 1000)")
     p.add_argument("--duration", type=float, default=None,
@@ -507,6 +649,14 @@ def main(argv: list[str] | None = None) -> int:
                    help="run the whole duration, holding the goal (control.hold = true)")
     p.add_argument("--skip-newtonapf", action="store_true", help="NEO's rows only")
     args = p.parse_args(argv)
+    if args.suite is not None:
+        if args.out is None or args.scenes:
+            print("error: --suite takes --out and no scene files", file=sys.stderr)
+            return 2
+        return run_suite(args.suite, args.out, args.limit, args.variants, args.workers)
+    if not args.scenes:
+        print("error: give scene files, or --suite with --out", file=sys.stderr)
+        return 2
     try:
         specs = [read_spec(s) for s in args.scenes]
     except InputError as e:

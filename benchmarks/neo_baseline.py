@@ -20,7 +20,13 @@ Two variants of the collision damper:
 - ``corrected``: :func:`corrected_damper`, the same constraint with the row
   ``n^T J_p`` from the world-frame (``jacob0``) Jacobian of the closest point itself, so
   that ``-row . qdot`` is the distance rate (``tests/test_neo_dampers.py`` checks both
-  against finite differences of the distance).
+  against finite differences of the distance). Its bound carries the obstacle's
+  velocity along the normal, ``b = xi (d - ds) / (di - ds) + n . v_obs`` (as rtb's own
+  damper does with ``shape.v``): the row is ``n . (J qdot - v_obs) >= -xi (d - ds) /
+  (di - ds)`` with n from the obstacle to the link, the full distance rate;
+- ``corrected_static``: the same rows with the obstacle's velocity left out of the
+  bound, ``b = xi (d - ds) / (di - ds)``: NEO's damper as its paper writes it, for an
+  obstacle at rest (the damper then sees where an obstacle is, not where it goes).
 
 Where ``examples/neo.py`` and the installed library disagree, the example's intent is
 kept and said so: the example calls ``joint_velocity_damper(ps, pi, n)`` positionally,
@@ -54,7 +60,7 @@ import numpy as np
 
 from newtonapf.errors import UnknownNameError
 
-VARIANTS = ("as_shipped", "corrected")
+VARIANTS = ("as_shipped", "corrected", "corrected_static")
 
 T_RTBEE_TCP = np.eye(4)
 """(4, 4) pose of newtonapf's ``panda_hand_tcp`` in roboticstoolbox's end-effector frame.
@@ -308,7 +314,8 @@ class NeoController:
     """NEO on roboticstoolbox's Panda, one QP per tick.
 
     Args:
-        variant: ``as_shipped`` or ``corrected`` (see the module docstring).
+        variant: ``as_shipped``, ``corrected`` or ``corrected_static`` (see the module
+            docstring).
         T_world_goal: (4, 4) goal pose of newtonapf's ``panda_hand_tcp``.
         max_joint_velocity: (7,) speed bounds of the QP [rad/s].
         max_joint_acceleration: (7,) acceleration limits [rad/s^2] or None; when given,
@@ -367,7 +374,9 @@ class NeoController:
                     a_rows.append(np.atleast_2d(a))
                     b_rows.append(np.atleast_1d(np.asarray(b, float)))
             else:
-                rows = corrected_damper(self.panda, obs, q, v, start=self.start, end=self.end)
+                seen = np.zeros(3) if self.variant == "corrected_static" else v
+                rows = corrected_damper(self.panda, obs, q, seen, start=self.start,
+                                        end=self.end)
                 if rows:
                     a_rows.append(np.array([r.row for r in rows]))
                     b_rows.append(np.array([r.b for r in rows]))
@@ -437,7 +446,7 @@ class NeoRun:
     """One NEO run, stepped in simulated time.
 
     Attributes:
-        variant: ``as_shipped`` or ``corrected``.
+        variant: One of :data:`VARIANTS`.
         rate: Control rate [Hz].
         reached: The goal pose was reached within the tolerances.
         time_to_goal: Simulated time at the first tick within the tolerances [s], or None.

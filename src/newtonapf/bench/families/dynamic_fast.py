@@ -24,8 +24,9 @@ Along the line, each capsule's zone is one interval (the distance from a point m
 on a line to a segment is convex); the entry is the start of the earliest, found on a
 5 mm grid and refined by golden section and bisection. The centre passes the aimed
 point ``depth / speed`` later. Speed, direction, arrival and aim are redrawn together
-until the sphere starts above the floor plane (centre ``z >= 0``) and clear of the
-unmoved arm by ``rho0`` plus 5 mm (a very slow sphere starts too close to its entry).
+until the sphere starts above the floor plane (centre ``z >= 0``) and clear by ``rho0``
+plus 5 mm of the unmoved arm (a very slow sphere starts too close to its entry) and of
+the arm at the goal configuration (so that the loader accepts the goal).
 
 The scene's ``[control]`` table: ``rate`` (100 Hz), ``duration`` (6 s), ``hold``
 (true: the run lasts the whole duration) and, with ``acceleration_limits``, the
@@ -272,7 +273,7 @@ def draw(rng: np.random.Generator, params: Mapping[str, Any]) -> Draw:
             depth = entry_depth(robot, start, aim, u, radius + rho0)
             t_pass = t_arrive + depth / speed
             center = aim - u * speed * t_pass
-            gap = spatial.capsule_gap(center, radius, robot, start)
+            gap = min(spatial.capsule_gap(center, radius, robot, st) for st in (start, goal_state))
             if center[2] >= 0.0 and gap > rho0 + START_MARGIN:
                 spheres.append({
                     "type": "sphere", "center": center, "radius": radius,
