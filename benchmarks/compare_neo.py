@@ -594,14 +594,28 @@ def neo_suite_row(job: tuple[dict[str, Any], dict[str, Any], str, int]) -> dict[
 
 def run_suite(path: str, out: str, limit: int | None, variants: Sequence[str],
               workers: int) -> int:
-    """NEO's rows over a suite's Panda scenes, written to ``out`` (parquet)."""
+    """NEO's rows over a suite's Panda scenes, written to ``out`` (parquet).
+
+    Each finished row is appended to ``out`` + ``.jsonl`` first, so an interrupted run
+    resumes where it stopped (rows already there are not run again); the parquet is
+    written from it at the end, in (scene, variant) order.
+    """
+    import json
+
     from newtonapf.bench.draw import draw_scene
     from newtonapf.bench.suite import load_suite
     from newtonapf.bench.table import write_parquet
 
     suite = load_suite(path)
     n = suite.count if limit is None else min(limit, suite.count)
-    jobs = []
+    journal = Path(out + ".jsonl")
+    done: dict[str, dict[str, Any]] = {}
+    if journal.is_file():
+        for line in journal.read_text().splitlines():
+            if line.strip():
+                r = json.loads(line)
+                done[r["id"]] = r
+    jobs, ids = [], []
     skipped = 0
     for i in range(n):
         d = draw_scene(suite.family, suite.params, suite.seed, i)
@@ -611,23 +625,35 @@ def run_suite(path: str, out: str, limit: int | None, variants: Sequence[str],
         identity = {"scene": i, "grid": 0, "family": suite.family.name, "seed": suite.seed,
                     "redraws": d.redraws, **{f"scene.{k}": v for k, v in d.meta.items()}}
         for v_index, variant in enumerate(variants):
-            jobs.append(({**identity, "id": f"s{i:06d}-neo-{variant}"}, d.scene, variant,
-                         v_index))
+            run_id = f"s{i:06d}-neo-{variant}"
+            ids.append(run_id)
+            if run_id not in done:
+                jobs.append(({**identity, "id": run_id}, d.scene, variant, v_index))
     t0 = time.perf_counter()
-    if workers > 1:
-        from concurrent.futures import ProcessPoolExecutor
+    journal.parent.mkdir(parents=True, exist_ok=True)
+    with journal.open("a") as f:
+        def keep(row: dict[str, Any]) -> None:
+            done[row["id"]] = row
+            f.write(json.dumps(row) + "\n")
+            f.flush()
+            print(f"{row['id']}: {row['status']}, {row.get('violations')} violations, "
+                  f"{row.get('wall_seconds', 0.0):.0f} s", file=sys.stderr, flush=True)
 
-        with ProcessPoolExecutor(workers) as ex:
-            rows = list(ex.map(neo_suite_row, jobs))
-    else:
-        rows = [neo_suite_row(j) for j in jobs]
-    rows.sort(key=lambda r: (r["scene"], r["variant"]))
-    Path(out).parent.mkdir(parents=True, exist_ok=True)
+        if workers > 1:
+            from concurrent.futures import ProcessPoolExecutor
+
+            with ProcessPoolExecutor(workers) as ex:
+                for row in ex.map(neo_suite_row, jobs):
+                    keep(row)
+        else:
+            for job in jobs:
+                keep(neo_suite_row(job))
+    rows = sorted((done[i] for i in ids), key=lambda r: (r["scene"], r["variant"]))
     write_parquet(rows, Path(out))
     failed = sum(r["status"] != "ok" for r in rows)
     print(f"{out}: {len(rows)} NEO runs on {n - skipped} Panda scenes of {n} ({skipped} "
-          f"skipped: not a Panda), {failed} failed, {time.perf_counter() - t0:.0f} s. "
-          f"Machine: {machine()}")
+          f"skipped: not a Panda; {len(jobs)} run now), {failed} failed, "
+          f"{time.perf_counter() - t0:.0f} s. Machine: {machine()}")
     return 0
 
 

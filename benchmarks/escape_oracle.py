@@ -48,11 +48,13 @@ also respect the limits a jerk-limited controller uses by default.
    always a complete motion, and the best ``beam`` expansions are kept.
 
 A joint heading for its limit has its target capped at the speed it can still brake
-from. During the search the clearance is taken at the ticks (FK vectorised in NumPy from
-pinocchio's own joint placements), and exactly while the arm is at rest (the distance
-from a still capsule axis to a sphere's straight path is a segment-segment distance);
-a candidate must clear every pair by ``search_margin`` at the ticks. The best candidates
-are then certified, in order, until one passes.
+from. During the search the clearance is taken at the ticks (forward kinematics from
+pinocchio's own joint placements and the same distances, compiled with numba in
+:func:`_kernel`; self pairs every ``self_every``-th tick, a pair counted at a cheap
+midpoint bound where that clears it by 2 cm), and exactly while the arm is at rest (the
+distance from a still capsule axis to a sphere's straight path is a segment-segment
+distance). A candidate must clear every pair by ``search_margin`` at the ticks; the best
+four of each batch are certified, best first, and the first that passes is the answer.
 
 **Certificate (the guarantee).** A candidate is ``escapable`` only when the dense check
 passes, on geometry of its own: forward kinematics by pinocchio (``forwardKinematics``,
@@ -61,9 +63,10 @@ radius, the project's convention; spheres as zero-length capsules), and closed-f
 distances written here (point-segment for the spheres' centres, segment-segment for
 self pairs). The samples are every tick, bisected where needed: between two samples
 ``t0 < t1`` every distance changes at most at the rate
-``L = max_i sum_j |qdot_j|max R_ji + max |v_sphere|`` (``R_ji`` bounds the distance from
-joint j's origin to any point of capsule i, by the chain's fixed offsets; ``|qdot_j|max``
-is the exact peak over the interval), so ``c(t0) + c(t1) > L (t1 - t0)`` proves the
+``L = max_i sum_j |qdot_j|max R_ji + max |v_sphere|`` (twice the arm's part for self
+pairs; ``R_ji`` bounds the distance from joint j's origin to any point of capsule i, by
+the chain's fixed offsets; ``|qdot_j|max`` is the exact peak over the interval, and
+every interval lies within one piece), so ``c(t0) + c(t1) > L (t1 - t0)`` proves the
 clearance positive on the whole interval; otherwise the interval is split, down to
 ``2^-14`` of a tick. Joint limits are checked exactly on the cubic between ticks, the
 velocity at its exact peak in each tick, the acceleration at its knots (it is linear
@@ -73,8 +76,13 @@ between them) and the jerk per tick. So an ``escapable`` motion keeps every pair
 
 **Determinism.** The search is a fixed sequence of batches drawn from
 ``numpy.random.default_rng(seed)``; ``max_rollouts`` bounds it in work, so the same seed
-gives the same verdict and motion on any machine. ``budget_s`` is a wall-clock safety
-net on top (a verdict cut by it says so in ``Verdict.cut_by_time``).
+gives the same verdict and motion from run to run (across machines, up to floating-point
+ties in the ranking of candidates). ``budget_s`` is a wall-clock safety net on top (a
+verdict cut by it says so in ``Verdict.cut_by_time``, and is no longer reproducible).
+
+**Cost.** About 0.3-3 s for a scene the direct candidates escape, up to the work budget
+(12000 candidates, 10-60 s on a loaded 2-core machine) for an ``unknown`` one; the
+first call compiles the search kernel (10-60 s, then cached on disk).
 
 Self pairs: every capsule pair except those on one joint or on a parent/child joint
 pair, less the model's allowed pairs (``newtonapf.robots.DEFAULT_ALLOWED`` plus the
@@ -272,6 +280,9 @@ def _sphere(t: Any, i: int) -> SphereTrack:
         path = np.array([_vec(w, f"{key}.path[{k}]", 4) for k, w in enumerate(rows)])
         if path[0, 0] != 0.0 or np.any(np.diff(path[:, 0]) <= 0):
             raise OracleInputError(f"{key}.path", "times must start at 0 and increase")
+        if loop and not np.allclose(path[-1, 1:], path[0, 1:], rtol=0.0, atol=1e-12):
+            raise OracleInputError(f"{key}.path", "with loop = true the last waypoint must "
+                                   "equal the first")
         if path.shape[0] == 1:
             return SphereTrack(radius, path[0, 1:].copy())
         return SphereTrack(radius, path[0, 1:].copy(), path=path, loop=loop)
@@ -1368,11 +1379,17 @@ class Oracle:
         return np.array(out)
 
     # -- families ------------------------------------------------------------------------
-    def _direct(self, rng: np.random.Generator, n_random: int) -> np.ndarray:
+    def _direct(self, rng: np.random.Generator, n_random: int) -> tuple[np.ndarray, list[str]]:
+        """(D, nq) full-speed directions of the direct candidates, and their names."""
         nq = self.arm.nq
         eye = np.eye(nq)
-        dirs = [eye, -eye, self._gradients(self.scene.q0, 0), rng.normal(size=(n_random, nq))]
-        return self._full_speed(np.concatenate(dirs))
+        grads = self._gradients(self.scene.q0, 0)
+        dirs = [eye, -eye, grads, rng.normal(size=(n_random, nq))]
+        names = ([f"joint {j + 1} +" for j in range(nq)] + [f"joint {j + 1} -" for j in range(nq)]
+                 + [f"away from sphere {m}" for m in range(grads.shape[0] - 1)]
+                 + (["away from all spheres"] if grads.shape[0] else [])
+                 + [f"random direction {k}" for k in range(n_random)])
+        return self._full_speed(np.concatenate(dirs)), names
 
     def _run_stage(self, k0: int, q: np.ndarray, v: np.ndarray, a: np.ndarray,
                    targets: np.ndarray) -> _Batch:
@@ -1417,23 +1434,19 @@ class Oracle:
             failed = cert
             return None
 
-        def try_batch(b: _Batch, prefix: np.ndarray | None, how: str, k0: int) -> Verdict | None:
+        def try_direct(b: _Batch, names: Sequence[str]) -> Verdict | None:
             nonlocal best
             best = max(best, float(b.score.max()))
             for i in np.argsort(-b.score)[:4]:
                 if b.score[i] <= self.margin or out_of_time():
                     break
-                full = np.zeros((self.ticks + 1, nq))
-                if prefix is not None:
-                    full[:k0 + 1] = prefix
-                full[k0:] = b.accel[i]
-                got = certify(full, how)
+                got = certify(b.accel[i].copy(), names[i])
                 if got is not None:
                     return got
             return None
 
         # 1. Direct: one full-speed target held for D, then brake.
-        dirs = self._direct(rng, n_random=48)
+        dirs, kinds = self._direct(rng, n_random=48)
         holds = np.array([0.05, 0.1, 0.2, 0.3, 0.5, 0.8, 1.2, 2.0])
         stages = np.maximum(1, np.round(holds / (self.stage_ticks * self.h)).astype(int))
         s_max = int(stages.max())
@@ -1442,12 +1455,17 @@ class Oracle:
                 break
             block = dirs[d0:d0 + 16]
             targets = np.zeros((block.shape[0] * stages.size, s_max, nq))
+            names = []
+            for k in range(block.shape[0]):
+                for n_st in stages:
+                    names.append(f"direct: {kinds[d0 + k]}, held "
+                                 f"{n_st * self.stage_ticks * self.h:g} s")
             for i, n_st in enumerate(stages):
                 targets[i::stages.size, :n_st] = block[:, None, :]
             b = self._run_stage(0, np.repeat(q0[None], targets.shape[0], 0),
                                 np.zeros_like(targets[:, 0]), np.zeros_like(targets[:, 0]),
                                 targets)
-            got = try_batch(b, None, f"direct (hold up to {holds.max():g} s)", 0)
+            got = try_direct(b, names)
             if got is not None:
                 return got
         # 2. Beam over stages: expand, score "stage then brake", keep the best.
@@ -1537,6 +1555,8 @@ def _suite_scenes(path: str, limit: int | None) -> tuple[Any, list[Any]]:
 def _job(args: tuple[int, dict[str, Any], float, int, int, bool]) -> dict[str, Any]:
     index, table, budget, seed, max_rollouts, with_motion = args
     v = classify(table, budget_s=budget, seed=seed, max_rollouts=max_rollouts)
+    print(f"scene {index}: {v.verdict} ({v.how}; {v.rollouts} candidates, {v.seconds:.1f} s)",
+          file=sys.stderr, flush=True)
     return {"scene": index, **v.to_dict(with_motion)}
 
 

@@ -78,11 +78,13 @@ def test_infeasible_ticks_are_summed_or_not_available():
 
 
 def test_failed_runs_count_nowhere_and_are_listed():
-    rows = [row(0, status="error", violations=None, min_clearance=None), row(1)]
-    verdicts = {0: "escapable", 1: "escapable"}
+    rows = [row(0, status="error", violations=None, min_clearance=None), row(1),
+            row(2, status="nan", violations=2, min_clearance=-0.1, id="s000002-v0-g0")]
+    verdicts = {0: "escapable", 1: "escapable", 2: "escapable"}
     s = one(rows, verdicts)
     assert s.violated_escapable == 0 and s.goal_escapable == 1
-    assert s.failed == ("s000000-v0-g0",)
+    assert s.worst_penetration == 0.0
+    assert s.failed == ("s000000-v0-g0", "s000002-v0-g0")
     text = bands_markdown(rows, verdicts, suite_name="x", seed=1)
     assert "did not finish" in text and "s000000-v0-g0" in text
 

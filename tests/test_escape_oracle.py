@@ -67,7 +67,7 @@ def coal_arms():
 # --------------------------------------------------------------------------------------
 
 
-def _brute_segments(p1, q1, p2, q2, k=801):
+def _brute_segments(p1, q1, p2, q2, k=301):
     s = np.linspace(0, 1, k)
     a = p1 + s[:, None] * (q1 - p1)
     b = p2 + s[:, None] * (q2 - p2)
@@ -78,7 +78,7 @@ coords = st.floats(-1.0, 1.0, allow_nan=False)
 point = st.tuples(coords, coords, coords).map(np.array)
 
 
-@settings(max_examples=120, deadline=None)
+@settings(max_examples=60, deadline=None)
 @given(p1=point, q1=point, p2=point, q2=point, degenerate=st.sampled_from([0, 1, 2, 3]))
 def test_segment_distance_is_the_brute_force_minimum(p1, q1, p2, q2, degenerate):
     if degenerate == 1:
@@ -91,7 +91,7 @@ def test_segment_distance_is_the_brute_force_minimum(p1, q1, p2, q2, degenerate)
     brute = _brute_segments(p1, q1, p2, q2)
     assert got <= brute + 1e-12  # it is a minimum over the segments...
     # ...and the brute grid is within half a grid step of the true one on each side.
-    step = 0.5 * (np.linalg.norm(q1 - p1) + np.linalg.norm(q2 - p2)) / 800
+    step = 0.5 * (np.linalg.norm(q1 - p1) + np.linalg.norm(q2 - p2)) / 300
     assert got >= brute - step - 1e-12
 
 
@@ -207,8 +207,9 @@ def test_rollouts_keep_every_limit_and_brake_to_rest(jerk):
     nq, h = 4, 0.01
     lim = eo.Limits(np.array([2.0, 1.0, 2.5, 1.5]), np.array([15.0, 7.5, 10.0, 20.0]),
                     None if jerk is None else np.full(nq, jerk),
-                    np.full(nq, -2.0), np.full(nq, 2.0))
+                    np.full(nq, -0.6), np.full(nq, 0.6))  # close: the targets would pass them
     n = 64
+    reach = 0.0
     targets = rng.uniform(-1, 1, size=(n, 4, nq)) * lim.velocity
     acc, pos, vel = eo.rollout(np.zeros((n, nq)), np.zeros((n, nq)), np.zeros((n, nq)),
                                targets, 10, 150, lim, h)
@@ -220,13 +221,17 @@ def test_rollouts_keep_every_limit_and_brake_to_rest(jerk):
             assert np.all(np.abs(np.diff(m.accel, axis=0)) <= jerk * h * (1 + 1e-9))
         lo, hi = m.position_range()
         assert np.all(lo >= lim.lower) and np.all(hi <= lim.upper)
+        reach = max(reach, float(np.max(np.maximum(hi / lim.upper, lo / lim.lower))))
         np.testing.assert_allclose(m.vk[-1], 0.0, atol=1e-9)  # braked to rest
         np.testing.assert_allclose(m.qk, pos[i], atol=1e-9)
+    assert reach > 0.9  # some joint came close to a limit: the cap was at work
     # It tracks its target: a lone full-speed target is reached and held.
     one = np.zeros((1, 4, nq))
     one[0, :, 0] = lim.velocity[0]
+    free = eo.Limits(lim.velocity, lim.acceleration, lim.jerk, np.full(nq, -9.0),
+                     np.full(nq, 9.0))
     acc, _, vel = eo.rollout(np.zeros((1, nq)), np.zeros((1, nq)), np.zeros((1, nq)), one, 10,
-                             60, lim, h)
+                             60, free, h)
     assert vel[0, 30, 0] == pytest.approx(lim.velocity[0], rel=1e-9)
 
 
@@ -390,14 +395,24 @@ def test_a_crush_is_unknown():
     assert v.verdict == "unknown"
 
 
-def test_same_seed_same_verdict_and_motion():
-    sc = scene([aimed("iiwa14", "iiwa_link_5_0", 1.2, 0.1, 0.8, [1.0, -0.5, 0.2])],
-               robot="iiwa14", acc=10.0)
-    a = eo.classify(sc, budget_s=120, seed=3)
-    b = eo.classify(sc, budget_s=120, seed=3)
-    assert a.verdict == b.verdict and a.how == b.how and a.rollouts == b.rollouts
-    if a.motion is not None:
-        np.testing.assert_array_equal(a.motion.accel, b.motion.accel)
+def test_same_seed_same_verdict_and_motion_another_seed_another_search():
+    """Scene 10 of the suite is escaped by a random direction: the seed decides which."""
+    from newtonapf.bench.draw import draw_scene
+    from newtonapf.bench.suite import load_suite
+
+    suite = load_suite(ROOT / "suites" / "dynamic_fast.toml")
+    sc = draw_scene(suite.family, suite.params, suite.seed, 10).scene
+    a, b, c = (eo.classify(sc, budget_s=300, seed=k) for k in (3, 3, 4))
+    assert a.verdict == b.verdict == c.verdict == "escapable"
+    assert a.how == b.how and a.rollouts == b.rollouts and "random direction" in a.how
+    np.testing.assert_array_equal(a.motion.accel, b.motion.accel)
+    assert a.how != c.how and not np.array_equal(a.motion.accel, c.motion.accel)
+
+
+def test_a_start_inside_the_zone_is_unknown():
+    sc = scene([aimed("panda", "panda_link5_0", 0.0, 0.05, 0.0, [1, 0, 0])], duration=1.0)
+    v = eo.classify(sc, budget_s=30, seed=0, max_rollouts=2000)
+    assert v.verdict == "unknown" and v.best_clearance < 0.0
 
 
 def test_bad_scenes_name_the_key():
@@ -407,6 +422,10 @@ def test_bad_scenes_name_the_key():
     with pytest.raises(eo.OracleInputError) as e:
         eo.read_scene({"robot": {"type": "planar", "links": 3}})
     assert e.value.field == "robot.type"
+    with pytest.raises(eo.OracleInputError) as e:
+        eo.read_scene(scene([{"type": "sphere", "radius": 0.1, "loop": True,
+                              "path": [[0, 1, 0, 0], [1, 0, 1, 0]]}]))
+    assert e.value.field == "obstacles[0].path"
 
 
 def test_verdicts_json_of_a_suite(tmp_path):

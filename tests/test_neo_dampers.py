@@ -158,6 +158,55 @@ def test_corrected_bound_carries_the_obstacle_velocity(ctrl):
     assert checked >= 10
 
 
+def test_vobs_row_is_the_distance_rate_and_the_static_row_misses_it(ctrl):
+    """Both suite variants' rows through the controller's own wiring (collision_rows).
+
+    ``corrected`` (with v_obs): ``n . (J qdot - v_obs) >= -xi (d - ds) / (di - ds)`` with
+    n from the obstacle to the link, so ``-row . qdot + (b - damper)`` is the central
+    difference of the distance with arm and obstacle both moving. ``corrected_static``:
+    the same rows, the bound without ``n . v_obs``; its prediction is the rate with the
+    obstacle still, and misses the moving one's by exactly ``n . v_obs``.
+    """
+    _, sm, _ = _rtb()
+    with_v = nb.NeoController("corrected", np.eye(4), np.full(7, 2.0))
+    static = nb.NeoController("corrected_static", np.eye(4), np.full(7, 2.0))
+    rng = np.random.default_rng(19)
+    checked = 0
+    for q, obs in _cases(ctrl, 6, seed=23):
+        qdot, v = rng.normal(size=7), rng.normal(size=3)
+        c0 = np.asarray(obs.T)[:3, 3].copy()
+        for c in (with_v, static):
+            c.update_transforms(q)
+        a_v, b_v = with_v.collision_rows(q, [obs], [v])
+        a_s, b_s = static.collision_rows(q, [obs], [v])
+        np.testing.assert_allclose(a_s, a_v, atol=1e-12)
+        ctrl.update_transforms(q)
+        rows = nb.corrected_damper(ctrl.panda, obs, q, np.zeros(3), start=ctrl.start,
+                                   end=ctrl.end)
+        assert len(rows) == a_v.shape[0]
+        for k, r in enumerate(rows):
+            damper = nb.COLLISION_XI * (r.distance - nb.COLLISION_DS) / (
+                nb.COLLISION_DI - nb.COLLISION_DS)
+            d_moving, d_still = [], []
+            for s in (H, -H):
+                obs.T = sm.SE3(*(c0 + s * v)).A
+                d_moving.append(_distance(ctrl, r.shape, obs, q + s * qdot))
+                obs.T = sm.SE3(*c0).A
+                d_still.append(_distance(ctrl, r.shape, obs, q + s * qdot))
+            fd_moving = (d_moving[0] - d_moving[1]) / (2 * H)
+            fd_still = (d_still[0] - d_still[1]) / (2 * H)
+            assert -a_v[k] @ qdot + (b_v[k] - damper) == pytest.approx(fd_moving, rel=1e-4,
+                                                                        abs=1e-6)
+            assert -a_s[k] @ qdot + (b_s[k] - damper) == pytest.approx(fd_still, rel=1e-4,
+                                                                        abs=1e-6)
+            n_dot_v = b_v[k] - b_s[k]
+            assert abs(n_dot_v) > 1e-3  # the obstacle moves along the normal: they differ
+            assert fd_moving - fd_still == pytest.approx(n_dot_v, rel=1e-4, abs=1e-6)
+            checked += 1
+        ctrl.update_transforms(q)
+    assert checked >= 8
+
+
 def test_rtb_end_effector_is_newtonapf_tcp():
     _rtb()
     assert nb.ee_transform_error(n=5, seed=1) < 1e-9
@@ -300,3 +349,55 @@ def test_capsule_judge_is_the_smallest_surface_distance_at_each_tick():
     # At the start pose the spheres pass through the arm's plane: the judge sees it.
     frozen = compare_neo.judge_capsules(spec, np.linspace(0, 4, 81), np.tile(spec.q0, (81, 1)))
     assert frozen < 0.0
+
+
+# --------------------------------------------------------------------------------------
+# Suite mode: NEO's rows judged as the controller's are.
+# --------------------------------------------------------------------------------------
+
+
+def _suite_scene(duration: float = 3.0) -> dict:
+    """A dynamic_fast scene (Panda, pose goal, acceleration limits), shortened."""
+    from newtonapf.bench.families import get_family
+
+    fam = get_family("dynamic_fast")
+    p = fam.check({"robots": ["panda"], "bands": [[1.0, 1.6]]})
+    d = fam.draw(np.random.default_rng(np.random.SeedSequence([5, 0, 0])), p)
+    d.scene["control"]["duration"] = duration
+    return d.scene
+
+
+def test_the_suite_judge_is_the_controllers_measure_checked_by_coal():
+    pytest.importorskip("coal")
+    from escape_geometry import CoalArm
+    from newtonapf.scene.spatial import HOME
+
+    table = _suite_scene()
+    q0 = np.array(HOME["panda"])
+    t = np.arange(0.0, 3.0 + 1e-9, 0.01)
+    q = np.tile(q0, (t.size, 1))
+    lower, minimum = compare_neo.judge_scene(table, t, q)
+    arm = CoalArm("panda")
+    own = arm.self_gap(q0) - 0.01
+    exact = np.array([min(min(arm.sphere_gap(q0, np.asarray(o["center"]) + tk * np.asarray(
+        o["velocity"]), o["radius"]) for o in table["obstacles"]) - 0.03, own) for tk in t])
+    assert exact.min() < 0.0  # the still arm is hit: the judge must see it
+    assert minimum == pytest.approx(exact.min(), abs=1e-9)
+    assert np.all(lower <= exact + 1e-9)  # lower bounds...
+    close = exact < 0.005
+    np.testing.assert_allclose(lower[close], exact[close], atol=1e-9)  # ...exact in contact
+    assert np.count_nonzero(lower <= 0.0) == np.count_nonzero(exact <= 0.0)
+
+
+def test_a_suite_row_has_the_bench_columns():
+    _rtb()
+    table = _suite_scene(duration=0.3)
+    row = compare_neo.neo_suite_row(({"id": "s000000-neo-corrected", "scene": 0,
+                                      "scene.band": 2}, table, "corrected", 1))
+    assert row["status"] == "ok", row["error"]
+    assert row["label"] == "NEO corrected + v_obs" and row["variant"] == 1
+    assert row["ticks"] == 30 and row["scene.band"] == 2
+    for key in ("violations", "min_clearance", "final_error", "final_orientation_error",
+                "infeasible_ticks", "time_to_goal", "success"):
+        assert key in row
+    assert row["violations"] >= 0 and row["infeasible_ticks"] >= 0
