@@ -19,7 +19,8 @@ per (scene, variant) with the bench's column names (``scene``, ``variant``, ``la
 ``scene.*``, ``status``, ``violations``, ``min_clearance``, ``final_error``,
 ``final_orientation_error``, ``time_to_goal``, ``infeasible_ticks``: the ticks whose QP
 had no solution, ...), the rows :mod:`newtonapf.bench.bands` reads beside the
-controller's.
+controller's, plus ``sphere_violations`` and ``min_sphere_clearance``: the same over the
+link/sphere pairs alone (NEO's dampers do not look at self pairs).
 
 For each scene file and each rate, it runs NEO as shipped, NEO with corrected dampers
 (``neo_baseline.py``) and newtonapf's ``newtonapf.control.Controller`` with
@@ -526,8 +527,10 @@ VARIANT_LABELS = {
 }
 
 
-def judge_scene(table: Mapping[str, Any], t: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, float]:
-    """Per-tick clearance and the run's exact minimum on newtonapf's model of the scene.
+def judge_scene(
+    table: Mapping[str, Any], t: np.ndarray, q: np.ndarray
+) -> tuple[np.ndarray, float, np.ndarray, float]:
+    """Per-tick clearances and the run's exact minima on newtonapf's model of the scene.
 
     Args:
         table: The scene table.
@@ -535,9 +538,11 @@ def judge_scene(table: Mapping[str, Any], t: np.ndarray, q: np.ndarray) -> tuple
         q: (T, 7) configurations [rad].
 
     Returns:
-        (T,) the smallest clearance ``rho - rho0`` at each tick over obstacle and self
-        pairs (lower bounds for pairs the broad phase finds far), and the exact minimum
-        over the run [m].
+        lower: (T,) the smallest clearance ``rho - rho0`` at each tick over obstacle and
+            self pairs (lower bounds for pairs the broad phase finds far) [m];
+        minimum: the exact minimum of it over the run [m];
+        spheres: (T,) the same over the link/sphere pairs alone [m];
+        sphere_minimum: its exact minimum [m].
     """
     from newtonapf.scene.build import scene_from_dict
     from newtonapf.summary import exact_clearances, exact_run_minimum
@@ -545,19 +550,29 @@ def judge_scene(table: Mapping[str, Any], t: np.ndarray, q: np.ndarray) -> tuple
     scene = scene_from_dict(dict(table), source="neo judge")
     problem, motion = scene.problem, scene.motion
     lower = np.empty(len(t))
+    spheres = np.empty(len(t))
     for k, (tk, qk) in enumerate(zip(t, q, strict=True)):
         if motion is not None:
             motion.apply(float(tk))
-        lower[k] = problem.evaluate(np.asarray(qk, float), value=False).clearance.minimum
+        c = problem.evaluate(np.asarray(qk, float), value=False).clearance
+        lower[k] = c.minimum
+        spheres[k] = float(c.pairs.min()) if c.pairs.size else math.inf
+    cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
-    def exact(k: int) -> tuple[float, None]:
-        if motion is not None:
-            motion.apply(float(t[k]))
-        obs, own = exact_clearances(problem, np.asarray(q[k], float))
-        return min(float(obs.min()) if obs.size else math.inf,
-                   float(own.min()) if own.size else math.inf), None
+    def at(k: int) -> tuple[np.ndarray, np.ndarray]:
+        if k not in cache:
+            if motion is not None:
+                motion.apply(float(t[k]))
+            cache[k] = exact_clearances(problem, np.asarray(q[k], float))
+        return cache[k]
 
-    return lower, exact_run_minimum(lower, exact).clearance
+    def smallest(a: np.ndarray) -> float:
+        return float(a.min()) if a.size else math.inf
+
+    every = exact_run_minimum(lower, lambda k: (min(smallest(at(k)[0]), smallest(at(k)[1])),
+                                                None))
+    only = exact_run_minimum(spheres, lambda k: (smallest(at(k)[0]), None))
+    return lower, every.clearance, spheres, only.clearance
 
 
 def neo_suite_row(job: tuple[dict[str, Any], dict[str, Any], str, int]) -> dict[str, Any]:
@@ -570,7 +585,7 @@ def neo_suite_row(job: tuple[dict[str, Any], dict[str, Any], str, int]) -> dict[
         spec = spec_from_dict(table, Path(identity["id"]))
         rate = float(table.get("control", {}).get("rate", 1000.0))
         run = run_neo(spec.scenario(rate), variant)
-        lower, minimum = judge_scene(table, run.t, run.q)
+        lower, minimum, spheres, sphere_minimum = judge_scene(table, run.t, run.q)
     except Exception as e:  # noqa: BLE001 - a run that raises is a failed row
         row.update(status="error", reason="error", success=False,
                    error=f"{type(e).__name__}: {e}".splitlines()[0])
@@ -585,6 +600,9 @@ def neo_suite_row(job: tuple[dict[str, Any], dict[str, Any], str, int]) -> dict[
         final_orientation_error=float(run.final_orientation_error),
         min_clearance=float(minimum) if math.isfinite(minimum) else None,
         violations=violations, infeasible_ticks=int(run.no_command_ticks),
+        sphere_violations=int(np.count_nonzero(spheres <= 0.0)),
+        min_sphere_clearance=(float(sphere_minimum) if math.isfinite(sphere_minimum)
+                              else None),
         ticks=int(len(run.t) - 1), min_distance_rtb=float(run.min_distance_rtb),
         rate=rate, **{"latency_us.p50": run.latency(50), "latency_us.p99": run.latency(99)},
         wall_seconds=time.perf_counter() - t0,

@@ -109,6 +109,18 @@ def test_neo_rows_sit_beside_the_controllers_on_their_scenes():
     assert "| 100.0 | 9 |" in panda
 
 
+def test_neo_sphere_pairs_alone_are_counted_when_reported():
+    rows = [row(0), row(1)]
+    neo = [row(0, label="NEO x", violations=5, sphere_violations=0, min_sphere_clearance=0.01),
+           row(1, label="NEO x", violations=5, sphere_violations=2,
+               min_sphere_clearance=-0.02)]
+    text = bands_markdown(rows, {0: "escapable", 1: "unknown"}, neo, suite_name="x", seed=1)
+    assert "- NEO x: 0 of 1 (0 %) escapable runs with a link/sphere pair inside `rho0`; " \
+           "worst 20.0 mm." in text
+    assert "counting the link/sphere pairs" not in bands_markdown(
+        rows, {0: "escapable", 1: "unknown"}, [row(0, label="NEO x")], suite_name="x", seed=1)
+
+
 def test_read_verdicts_and_the_command(tmp_path):
     (tmp_path / "verdicts.json").write_text(json.dumps(
         {"seed": 3, "verdicts": [{"scene": 0, "verdict": "escapable"}]}))

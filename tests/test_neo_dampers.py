@@ -376,7 +376,7 @@ def test_the_suite_judge_is_the_controllers_measure_checked_by_coal():
     q0 = np.array(HOME["panda"])
     t = np.arange(0.0, 3.0 + 1e-9, 0.01)
     q = np.tile(q0, (t.size, 1))
-    lower, minimum = compare_neo.judge_scene(table, t, q)
+    lower, minimum, spheres, sphere_minimum = compare_neo.judge_scene(table, t, q)
     arm = CoalArm("panda")
     own = arm.self_gap(q0) - 0.01
     exact = np.array([min(min(arm.sphere_gap(q0, np.asarray(o["center"]) + tk * np.asarray(
@@ -387,6 +387,9 @@ def test_the_suite_judge_is_the_controllers_measure_checked_by_coal():
     close = exact < 0.005
     np.testing.assert_allclose(lower[close], exact[close], atol=1e-9)  # ...exact in contact
     assert np.count_nonzero(lower <= 0.0) == np.count_nonzero(exact <= 0.0)
+    assert sphere_minimum == pytest.approx(exact.min(), abs=1e-9)  # the spheres' pass
+    assert np.all(spheres >= lower)
+    assert np.max(lower) <= own + 1e-9  # the still arm's self pairs bound every tick
 
 
 def test_a_suite_row_has_the_bench_columns():
@@ -398,6 +401,7 @@ def test_a_suite_row_has_the_bench_columns():
     assert row["label"] == "NEO corrected + v_obs" and row["variant"] == 1
     assert row["ticks"] == 30 and row["scene.band"] == 2
     for key in ("violations", "min_clearance", "final_error", "final_orientation_error",
-                "infeasible_ticks", "time_to_goal", "success"):
+                "infeasible_ticks", "time_to_goal", "success", "sphere_violations",
+                "min_sphere_clearance"):
         assert key in row
     assert row["violations"] >= 0 and row["infeasible_ticks"] >= 0

@@ -199,6 +199,27 @@ def _failed_lines(stats: Sequence[BandStats]) -> list[str]:
     return ["", f"Runs that did not finish (not counted above): {', '.join(ids)}."]
 
 
+def sphere_lines(neo_rows: Sequence[Row], verdicts: Mapping[int, str]) -> list[str]:
+    """Violations of the link/sphere pairs alone, one line per method that reports them.
+
+    Each line gives the method's runs with a ``sphere_violations > 0`` among the
+    escapable scenes, and the deepest ``-min_sphere_clearance`` [mm].
+    """
+    by_method: dict[str, list[Row]] = defaultdict(list)
+    for r in neo_rows:
+        if _ok(r) and not is_missing(r.get("sphere_violations")):
+            by_method[str(r.get("label"))].append(r)
+    lines = []
+    for method, rows in by_method.items():
+        esc = [r for r in rows if verdict_of(verdicts, r) == "escapable"]
+        hit = sum(int(r["sphere_violations"]) > 0 for r in esc)
+        worst = max((max(0.0, -float(r["min_sphere_clearance"])) for r in rows
+                     if not is_missing(r.get("min_sphere_clearance"))), default=0.0)
+        lines.append(f"- {method}: {_of(hit, len(esc))} escapable runs with a link/sphere "
+                     f"pair inside `rho0`; worst {1e3 * worst:.1f} mm.")
+    return lines
+
+
 def bands_markdown(
     rows: Sequence[Row],
     verdicts: Mapping[int, str],
@@ -261,6 +282,10 @@ def bands_markdown(
             *table_markdown(both),
             *_failed_lines(both),
         ]
+        spheres = sphere_lines(neo_rows, verdicts)
+        if spheres:
+            lines += ["", "NEO does not avoid self-collision; counting the link/sphere pairs "
+                      "alone:", "", *spheres]
     lines += [
         "",
         "Violated: runs with at least one tick inside `rho0` (obstacle or self pairs). "
