@@ -171,7 +171,8 @@ def test_a_numerical_error_is_a_nan_row() -> None:
 
 BAD = [
     ('seeds = 1\n', "seeds: unknown 'seeds'; valid choices: count, family"),
-    ('family = "planar"', "family: unknown 'planar'; valid choices: dynamic, hyper_redundant"),
+    ('family = "planar"',
+     "family: unknown 'planar'; valid choices: dynamic, dynamic_fast, hyper_redundant"),
     ('count = 0', "count: must be an integer >= 1, got 0"),
     ('timeout = -1.0', "timeout: must be > 0 [s], got -1"),
     ('seed = "x"', "seed: must be an integer, got string 'x'"),
