@@ -19,9 +19,8 @@ pin = pytest.importorskip("pinocchio")
 pytest.importorskip("coal")
 
 from newtonapf.cli import main  # noqa: E402
-from newtonapf.robots import load_robot  # noqa: E402
+from newtonapf.robots import HOME, load_robot  # noqa: E402
 from newtonapf.scene import read_toml  # noqa: E402
-from newtonapf.scene.spatial import HOME  # noqa: E402
 from test_cli import REQUIRED_KEYS, assert_one_line_error, run_cli, write_scene  # noqa: E402
 from test_scene import ROOT, SCENES  # noqa: E402
 
@@ -32,7 +31,8 @@ def load_json(path: Path) -> dict[str, Any]:
 
 def test_plan_pose_scene_writes_csv_and_json(tmp_path: Path) -> None:
     traj, summ = tmp_path / "traj.csv", tmp_path / "summary.json"
-    proc = run_cli("plan", "scenes/iiwa_pose.toml", "--out", str(traj), "--json", str(summ))
+    proc = run_cli("plan", "scenes/iiwa_pose.toml", "--out", str(traj), "--json", str(summ),
+                   "--timing", "none")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "converged (goal)" in proc.stdout
     for word in ("final error", "orientation", "min clearance", "joint margin"):
