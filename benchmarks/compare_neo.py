@@ -592,6 +592,13 @@ def neo_suite_row(job: tuple[dict[str, Any], dict[str, Any], str, int]) -> dict[
         row["wall_seconds"] = time.perf_counter() - t0
         return row
     violations = int(np.count_nonzero(lower <= 0.0))
+    # The commanded velocity of each tick (q += qdot / rate), from rest; its change per
+    # tick times the rate is the commanded acceleration, as the controller's rows count it.
+    qd = np.vstack([np.zeros((1, run.q.shape[1])), np.diff(run.q, axis=0) * rate])
+    row["peak_joint_acceleration"] = [float(x) for x in
+                                      np.abs(np.diff(qd, axis=0)).max(axis=0) * rate]
+    if spec.max_joint_acceleration is not None:
+        row["limits.acceleration"] = [float(x) for x in spec.max_joint_acceleration]
     row.update(
         reason="goal" if run.reached else "duration",
         success=bool(run.reached) and violations == 0,
@@ -604,7 +611,8 @@ def neo_suite_row(job: tuple[dict[str, Any], dict[str, Any], str, int]) -> dict[
         min_sphere_clearance=(float(sphere_minimum) if math.isfinite(sphere_minimum)
                               else None),
         ticks=int(len(run.t) - 1), min_distance_rtb=float(run.min_distance_rtb),
-        rate=rate, **{"latency_us.p50": run.latency(50), "latency_us.p99": run.latency(99)},
+        rate=rate, **{"latency_us.p50": run.latency(50), "latency_us.p99": run.latency(99),
+                "latency_us.max": run.latency(100)},
         wall_seconds=time.perf_counter() - t0,
     )
     return row

@@ -325,7 +325,7 @@ def read_scene(scene: Mapping[str, Any] | str | os.PathLike[str]) -> OracleScene
     if isinstance(q0, str):
         if q0 != "home" or model is None:
             raise OracleInputError("robot.q0", "must be 'home' (shipped models) or angles")
-        from newtonapf.scene.spatial import HOME
+        from newtonapf.robots import HOME
 
         q0 = np.array(HOME[model], dtype=float)
     else:

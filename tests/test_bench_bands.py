@@ -14,6 +14,7 @@ from newtonapf.bench.bands import (
     goal_at_end,
     main,
     read_verdicts,
+    table_markdown,
 )
 from newtonapf.errors import InputError
 
@@ -146,3 +147,25 @@ def test_published_bands_are_the_report_of_their_rows_and_verdicts():
     neo = read_parquet(PUBLISHED / "neo.parquet")
     assert {r["seed"] for r in neo} == {suite.seed}
     assert {r["scene.robot"] for r in neo} == {"panda"}
+
+
+def test_acceleration_breaches_are_runs_over_their_own_limit_on_some_joint():
+    verdicts = {0: "escapable", 1: "escapable", 2: "escapable"}
+    assert one([row(0)], {0: "escapable"}).accel_breaches is None  # NEO without columns
+    rows = [row(0, peak_joint_acceleration=[1.0, 9.0], **{"limits.acceleration": [10.0, 10.0]}),
+            row(1, peak_joint_acceleration=[10.0, 1.0], **{"limits.acceleration": [10.0, 2.0]}),
+            row(2, peak_joint_acceleration=[30.0, 1.0], **{"limits.acceleration": [10.0, 2.0]})]
+    s = one(rows, verdicts)
+    assert s.accel_breaches == 1 and s.worst_accel_ratio == pytest.approx(3.0)
+    assert one(rows[:2], verdicts).accel_breaches == 0  # exactly at the limit is no breach
+    text = "\n".join(table_markdown([s]))
+    assert "| 1 (3.00) |" in text
+
+
+def test_slowest_tick_is_the_largest_max_and_p99_of_finished_runs():
+    rows = [row(0, **{"latency_us.max": 2500.0, "latency_us.p99": 900.0}),
+            row(1, **{"latency_us.max": 700.0, "latency_us.p99": 1200.0}),
+            row(2, status="timeout", **{"latency_us.max": 9e6, "latency_us.p99": 9e6})]
+    s = one(rows, {0: "escapable", 1: "escapable", 2: "escapable"})
+    assert s.slowest_tick == pytest.approx(2.5e-3) and s.worst_p99_tick == pytest.approx(1.2e-3)
+    assert "| 2.5, 1.2 |" in "\n".join(table_markdown([s]))

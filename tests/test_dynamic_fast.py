@@ -16,9 +16,9 @@ import pytest
 from newtonapf.bench.families import get_family
 from newtonapf.bench.families.dynamic_fast import ACCELERATION, BANDS
 from newtonapf.errors import InputError
+from newtonapf.robots import HOME
 from newtonapf.scene.build import scene_from_dict
 from newtonapf.scene.schema import FIELD_DEFAULTS
-from newtonapf.scene.spatial import HOME
 
 RHO0 = FIELD_DEFAULTS[0]
 STEP = 0.01  # [s] scan of a sphere's clearance over time

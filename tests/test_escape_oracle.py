@@ -28,8 +28,7 @@ import escape_oracle as eo  # noqa: E402
 
 from escape_geometry import CoalArm  # noqa: E402
 from newtonapf.bench.families import get_family  # noqa: E402
-from newtonapf.robots import load_robot, urdf_path  # noqa: E402
-from newtonapf.scene.spatial import HOME  # noqa: E402
+from newtonapf.robots import HOME, load_robot, urdf_path  # noqa: E402
 
 PANDA_ACC = [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]
 

@@ -370,7 +370,7 @@ def _suite_scene(duration: float = 3.0) -> dict:
 def test_the_suite_judge_is_the_controllers_measure_checked_by_coal():
     pytest.importorskip("coal")
     from escape_geometry import CoalArm
-    from newtonapf.scene.spatial import HOME
+    from newtonapf.robots import HOME
 
     table = _suite_scene()
     q0 = np.array(HOME["panda"])

@@ -24,7 +24,14 @@ Per method (a variant's label) and speed band (the scene's ``scene.band``) it co
   (0 when none did);
 - *infeasible ticks*: the sum of the runs' ``infeasible_ticks`` (the safety filter's ticks
   with no command meeting every constraint; NEO's ticks whose QP had no solution), ``n/a``
-  for a method whose rows do not report it.
+  for a method whose rows do not report it;
+- *acceleration breaches*: runs whose commanded acceleration (``peak_joint_acceleration``,
+  the largest change of a joint's commanded velocity in a tick times the rate) passed the
+  limit the run was given (``limits.acceleration``) on some joint, and the worst
+  ratio of the two (``n/a`` without those columns);
+- *slowest tick*: the largest ``latency_us.max`` [ms] of the runs, and the largest
+  ``latency_us.p99`` (wall time on the machine that ran them: shared cores make both
+  upper figures, and a process's first run includes loading the compiled kernels).
 
 Runs that did not end by themselves (``status`` other than ``ok``) count in none of the
 outcome columns and are listed under the table.
@@ -63,6 +70,11 @@ class BandStats:
         worst_penetration: Deepest ``-min_clearance`` over the runs, >= 0 [m]; None
             when no run reports a clearance.
         infeasible_ticks: Sum of ``infeasible_ticks``; None when no run reports it.
+        accel_breaches: Runs over their acceleration limit on some joint; None when no
+            run reports its peak acceleration and limits.
+        worst_accel_ratio: Largest peak acceleration / limit over the runs [1], or None.
+        slowest_tick: Largest ``latency_us.max`` [s], or None.
+        worst_p99_tick: Largest ``latency_us.p99`` [s], or None.
         failed: Ids of runs whose status is not ``ok``.
     """
 
@@ -76,6 +88,10 @@ class BandStats:
     goal_escapable: int
     worst_penetration: float | None
     infeasible_ticks: int | None
+    accel_breaches: int | None
+    worst_accel_ratio: float | None
+    slowest_tick: float | None
+    worst_p99_tick: float | None
     failed: tuple[str, ...]
 
     @property
@@ -108,6 +124,28 @@ def goal_at_end(row: Row) -> bool:
     return True
 
 
+ACCEL_TOLERANCE = 1e-6
+"""Relative slack of :func:`accel_ratio` > 1 before a run counts as a breach (rounding of
+``(v[k+1] - v[k]) * rate`` at the limit)."""
+
+
+def accel_ratio(row: Row) -> float | None:
+    """Largest ``peak_joint_acceleration[j] / limits.acceleration[j]`` of a finished run.
+
+    None when the row lacks either column (NEO's rows, or a run that did not finish).
+    """
+    peak, lim = row.get("peak_joint_acceleration"), row.get("limits.acceleration")
+    if not _ok(row) or is_missing(peak) or is_missing(lim):
+        return None
+    if isinstance(peak, str):
+        peak = json.loads(peak)
+    if isinstance(lim, str):
+        lim = json.loads(lim)
+    if not len(peak) or len(peak) != len(lim):
+        return None
+    return max(float(p) / float(a) for p, a in zip(peak, lim, strict=True))
+
+
 def band_text(row: Row) -> str:
     """The row's speed band as written in the table, e.g. ``0.5-1`` [m/s]."""
     return f"{float(row['scene.band_lo']):g}-{float(row['scene.band_hi']):g}"
@@ -133,6 +171,11 @@ def _stats(method: str, band: int | None, text: str, rows: Sequence[Row],
              if _ok(r) and not is_missing(r.get("min_clearance"))]
     ticks = [int(r["infeasible_ticks"]) for r in rows
              if not is_missing(r.get("infeasible_ticks"))]
+    ratios = [x for x in (accel_ratio(r) for r in rows) if x is not None]
+    slow = [float(r["latency_us.max"]) * 1e-6 for r in rows
+            if _ok(r) and not is_missing(r.get("latency_us.max"))]
+    p99 = [float(r["latency_us.p99"]) * 1e-6 for r in rows
+           if _ok(r) and not is_missing(r.get("latency_us.p99"))]
     return BandStats(
         method=method, band=band, band_text=text, scenes=len(rows), escapable=len(esc),
         violated_escapable=sum(violated(r) for r in esc),
@@ -140,6 +183,10 @@ def _stats(method: str, band: int | None, text: str, rows: Sequence[Row],
         goal_escapable=sum(goal_at_end(r) for r in esc),
         worst_penetration=max((max(0.0, -c) for c in clear), default=None),
         infeasible_ticks=sum(ticks) if ticks else None,
+        accel_breaches=(sum(x > 1.0 + ACCEL_TOLERANCE for x in ratios) if ratios else None),
+        worst_accel_ratio=max(ratios) if ratios else None,
+        slowest_tick=max(slow) if slow else None,
+        worst_p99_tick=max(p99) if p99 else None,
         failed=tuple(str(r.get("id")) for r in rows if not _ok(r)),
     )
 
@@ -177,17 +224,23 @@ def table_markdown(stats: Sequence[BandStats]) -> list[str]:
     """The table's lines: a header, a rule and one line per :class:`BandStats`."""
     lines = [
         "| Method | Band [m/s] | Scenes | Escapable | Violated, escapable | Violated, unknown "
-        "| Goal at end, no violation (escapable) | Worst penetration [mm] | Infeasible ticks |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+        "| Goal at end, no violation (escapable) | Worst penetration [mm] | Infeasible ticks "
+        "| Acceleration breaches (worst x limit) | Slowest tick, worst p99 [ms] |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for s in stats:
         pen = "n/a" if s.worst_penetration is None else f"{1e3 * s.worst_penetration:.1f}"
         ticks = "n/a" if s.infeasible_ticks is None else str(s.infeasible_ticks)
+        acc = ("n/a" if s.accel_breaches is None
+               else f"{s.accel_breaches} ({s.worst_accel_ratio:.2f})")
+        slow = "n/a" if s.slowest_tick is None else f"{1e3 * s.slowest_tick:.1f}"
+        if s.worst_p99_tick is not None:
+            slow += f", {1e3 * s.worst_p99_tick:.1f}"
         band = "**all**" if s.band is None else s.band_text
         lines.append(
             f"| {s.method} | {band} | {s.scenes} | {s.escapable} "
             f"| {_of(s.violated_escapable, s.escapable)} | {_of(s.violated_unknown, s.unknown)} "
-            f"| {_of(s.goal_escapable, s.escapable)} | {pen} | {ticks} |"
+            f"| {_of(s.goal_escapable, s.escapable)} | {pen} | {ticks} | {acc} | {slow} |"
         )
     return lines
 
@@ -355,5 +408,5 @@ if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())
 
 
-__all__ = ["BandStats", "band_stats", "bands_markdown", "folder_text", "goal_at_end",
+__all__ = ["BandStats", "accel_ratio", "band_stats", "bands_markdown", "folder_text", "goal_at_end",
            "read_verdicts", "violated"]
