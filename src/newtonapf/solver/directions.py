@@ -31,10 +31,15 @@ class Direction(ABC):
     Attributes:
         name: The method's name, one of :data:`METHODS`.
         needs_hessian: Whether :meth:`descent` reads H (only Newton does).
+        natural_length: Whether the raw direction has a length of its own worth trying
+            in full at every step (Newton's). Without one, the safeguarded search
+            starts near the step length it accepted last
+            (:class:`~newtonapf.solver.policies.SafeguardedStep`).
     """
 
     name: str
     needs_hessian: bool = False
+    natural_length: bool = False
 
     def descent(
         self, model: Model, blocked: np.ndarray | None = None
@@ -107,6 +112,7 @@ class NewtonDirection(Direction):
 
     name = "newton"
     needs_hessian = True
+    natural_length = True
 
     def __init__(self, damping: Damping) -> None:
         self.damping = damping

@@ -44,6 +44,9 @@ class StepOutcome:
         cuts: Halvings of the step, for safety or for decrease.
         safety_cuts: Halvings made because the step would have crossed a forbidden zone.
         model: The local model the step was computed from.
+        checks: Continuous checks of a trial step (:func:`step_is_safe` calls, each
+            ending with an evaluation of the trial's end when the path is clear) that
+            the step made.
     """
 
     accepted: bool
@@ -53,6 +56,7 @@ class StepOutcome:
     cuts: int
     safety_cuts: int
     model: Model
+    checks: int = 0
 
 
 def clamp_to_limits(problem: Problem, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -131,10 +135,11 @@ class PaperStep(StepPolicy):
             trial = clamp_to_limits(problem, q, dq * 0.5**cut)
             ok, end, _ = step_is_safe(problem, ev, trial)
             if ok:
-                return StepOutcome(True, end, trial, lam, cut, cut, model)
+                return StepOutcome(True, end, trial, lam, cut, cut, model, cut + 1)
         direction.failed()
         return StepOutcome(
-            False, ev, np.zeros_like(dq), lam, self.max_cuts, self.max_cuts, model
+            False, ev, np.zeros_like(dq), lam, self.max_cuts, self.max_cuts, model,
+            self.max_cuts + 1,
         )
 
 
@@ -143,6 +148,16 @@ class SafeguardedStep(StepPolicy):
 
     Backtracking follows the projected path ``clip(q + t d) - q``: joints that would
     leave their limits stop at them while the others go on.
+
+    A direction without a natural length (gradient descent, momentum: see
+    :attr:`~newtonapf.solver.directions.Direction.natural_length`) is scaled to a peak
+    of ``max_step`` and usually needs many halvings. For those the search remembers
+    the halving k accepted last and starts at k - 1 (one doubling above it): the trial
+    grows while it is accepted and shrinks when it is not, so a step usually takes
+    one or two checks instead of k + 1. When no halving from there is accepted, the
+    larger steps it skipped (halvings 0 to k - 2) are tried, so a step is refused
+    only when every halving 0 to ``max_cuts`` is, as without the memory. Newton's
+    step has a natural length, and its search always starts at the full step.
 
     Args:
         max_step: Largest joint move of one step [rad].
@@ -157,6 +172,8 @@ class SafeguardedStep(StepPolicy):
         self.max_step = max_step
         self.min_step = min_step
         self.max_cuts = max_cuts
+        self.level = 0
+        """The halving accepted by the last step (directions without a natural length)."""
 
     def step(
         self, problem: Problem, ev: Evaluation, model: Model, direction: Direction
@@ -170,8 +187,10 @@ class SafeguardedStep(StepPolicy):
         if not out.accepted and direction.failed():
             retry = self._try(problem, ev, model, direction)
             if retry.accepted:
-                return replace(retry, safety_cuts=out.safety_cuts + retry.safety_cuts)
+                return replace(retry, safety_cuts=out.safety_cuts + retry.safety_cuts,
+                               checks=out.checks + retry.checks)
             direction.failed()
+            return replace(out, checks=out.checks + retry.checks)
         return out
 
     def _try(
@@ -185,14 +204,36 @@ class SafeguardedStep(StepPolicy):
             d = d * (self.max_step / peak)
         if not np.any(d):
             return StepOutcome(False, ev, np.zeros_like(d), lam, 0, 0, model)
+        start = 0 if direction.natural_length else min(max(self.level - 1, 0), self.max_cuts)
+        cut, end, trial, safety_cuts, checks = self._halvings(
+            problem, ev, d, start, self.max_cuts)
+        if end is None and start > 0:  # the larger steps the memory skipped
+            cut, end, trial, more_cuts, more = self._halvings(problem, ev, d, 0, start - 1)
+            safety_cuts += more_cuts
+            checks += more
+        if end is None:
+            self.level = 0
+            return StepOutcome(
+                False, ev, np.zeros_like(d), lam, self.max_cuts, safety_cuts, model, checks
+            )
+        self.level = cut
+        direction.accepted(trial, cut)
+        return StepOutcome(True, end, trial, lam, cut, safety_cuts, model, checks)
+
+    def _halvings(
+        self, problem: Problem, ev: Evaluation, d: np.ndarray, first: int, last: int
+    ) -> tuple[int, Evaluation | None, np.ndarray | None, int, int]:
+        """The first halving in ``first..last`` of ``d`` that is safe and lowers u.
+
+        Returns:
+            (halving, end evaluation or None, step or None, safety cuts, checks).
+        """
+        q = ev.state.q
         safety_cuts = 0
-        for cut in range(self.max_cuts + 1):
+        for cut in range(first, last + 1):
             trial = clamp_to_limits(problem, q, d * 0.5**cut)
             ok, end, _ = step_is_safe(problem, ev, trial)
             if ok and end.value < ev.value:
-                direction.accepted(trial, cut)
-                return StepOutcome(True, end, trial, lam, cut, safety_cuts, model)
+                return cut, end, trial, safety_cuts, cut - first + 1
             safety_cuts += not ok
-        return StepOutcome(
-            False, ev, np.zeros_like(d), lam, self.max_cuts, safety_cuts, model
-        )
+        return last, None, None, safety_cuts, last - first + 1

@@ -22,13 +22,14 @@ class Recorder:
         self.step_norm: list[float] = []
         self.damping: list[float] = []
         self.cuts: list[int] = []
+        self.checks: list[int] = []
 
     def __len__(self) -> int:
         return len(self.q)
 
     def record(
         self, ev: Evaluation, angle: float, step_norm: float = 0.0, damping: float = 0.0,
-        cuts: int = 0,
+        cuts: int = 0, checks: int = 0,
     ) -> None:
         """Add the iterate ``ev``.
 
@@ -38,6 +39,7 @@ class Recorder:
             step_norm: Norm of the step that led to it [rad].
             damping: Newton's lambda of that step.
             cuts: Halvings of that step.
+            checks: Continuous checks of trial steps made for that step.
         """
         c = ev.clearance
         self.q.append(np.array(ev.state.q))
@@ -51,9 +53,11 @@ class Recorder:
         self.step_norm.append(step_norm)
         self.damping.append(damping)
         self.cuts.append(cuts)
+        self.checks.append(checks)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """Every recorded series as an array, keyed by :class:`PlanResult` field name."""
         out = {k: np.array(v) for k, v in vars(self).items()}
         out["cuts"] = out["cuts"].astype(int)
+        out["checks"] = out["checks"].astype(int)
         return out

@@ -125,7 +125,11 @@ class PlanResult:
             (zeros without an orientation goal).
         step_norm: (T + 1,) norm of the step that led to each iterate [rad] (0 first).
         damping: (T + 1,) Newton lambda used for each step (0 first and for gradients).
-        cuts: (T + 1,) halvings of each step, for safety or for decrease (0 first).
+        cuts: (T + 1,) halvings of each step, for safety or for decrease (0 first),
+            counted from the full (capped) trial step.
+        checks: (T + 1,) continuous checks of trial steps (each a collision check of
+            the path and, when clear, an evaluation at its end) made for each step (0
+            first; the checks of a refused last step are not recorded).
         safety_cuts: Step halvings forced by the continuous collision check.
         goal_iteration: First iteration within the tolerance, or -1.
         seconds_per_iteration: Mean wall time of one loop iteration, start-up excluded [s].
@@ -145,6 +149,7 @@ class PlanResult:
     step_norm: np.ndarray
     damping: np.ndarray
     cuts: np.ndarray
+    checks: np.ndarray
     safety_cuts: int
     goal_iteration: int
     seconds_per_iteration: float
@@ -305,7 +310,7 @@ def solve(
                 ev = out.end
                 norm = float(np.linalg.norm(out.dq))
                 error, angle, reached = at_goal(ev)
-                rec.record(ev, angle, norm, out.damping, out.cuts)
+                rec.record(ev, angle, norm, out.damping, out.cuts, out.checks)
                 if reached and goal_iteration < 0:
                     goal_iteration = it
                 if progress is not None:
