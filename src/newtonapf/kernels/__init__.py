@@ -41,7 +41,7 @@ def compile_problem(problem: Any) -> Any | None:
     """
     if backend_name() == "numpy":
         return None
-    from newtonapf.kernels import linalg
+    from newtonapf.kernels import direction_kernels as linalg
     from newtonapf.kernels.planar_problem import PlanarKernel
     from newtonapf.kernels.spatial_problem import SpatialKernel
 
@@ -68,7 +68,7 @@ def _warm_linalg(linalg: Any, family: str = "Newton direction") -> None:
     """Compile or load the Newton direction's kernels once per process, outside any timing.
 
     Args:
-        linalg: The module :mod:`newtonapf.kernels.linalg`.
+        linalg: The module :mod:`newtonapf.kernels.direction_kernels`.
         family: The family whose notice covers them, when they are compiled with one.
     """
     if "linalg" in _WARM_NAMES:

@@ -45,8 +45,10 @@ definiteness term, and gets it from Cholesky factorisations, with no eigendecomp
   it has an eigenvalue below 1e-10 of its largest (then the basis decides). With the
   curvature term, which couples every joint, it is dense. Up to 32 joints, one dense
   eigendecomposition does it all: eigenvectors with ``|B v|`` below 1e-10 of the
-  largest are the directions outside the span, and are dropped. This path runs the
-  same NumPy/LAPACK code whichever backend ``NEWTONAPF_KERNELS`` selects.
+  largest are the directions outside the span, and are dropped. That dense path runs
+  compiled (:func:`newtonapf.kernels.dls.dls_step`, the same LAPACK ``dsyevd``) when
+  ``NEWTONAPF_KERNELS`` is ``numba``; above 32 joints the NumPy/LAPACK code below runs
+  whichever backend is selected.
 - ``lambda_max = 0`` (safeguarded): the rule is ``lambda = lambda_0 + shift * t`` with
   ``lambda_0 = floor * scale + extra`` and ``t`` an estimate of ``max(0, -mu_1)`` from
   above. Since H vanishes outside range(B^T), its negative eigenvalues are those on the
@@ -96,6 +98,7 @@ from scipy.linalg import eigvalsh_tridiagonal, lapack, solve_triangular
 from newtonapf import kernels
 from newtonapf.assembly import Model
 from newtonapf.errors import InputError, UnknownNameError
+from newtonapf.kernels.dls import dls_step
 from newtonapf.kernels.linalg import (
     FIRST_TRIAL,
     LANCZOS_STEPS,
@@ -324,6 +327,27 @@ def _compiled_step(
     return dq, lam, (None if nfact == 1 else (lo, hi)), nfact
 
 
+def _compiled_dls(model: Model, damping: Damping, extra: float) -> NewtonStep | None:
+    """The dense spectral step through :func:`newtonapf.kernels.dls.dls_step`.
+
+    None when the kernel declines (a non-finite H or g, or no eigenvector seen by the
+    rows): the NumPy path then decides, and raises what it raises.
+    """
+    dq = np.empty(model.g.shape[0])
+    # Fresh, writable, C-ordered float64 arrays: the one signature the cache holds.
+    lam, mu_min, mu_max, ok = dls_step(
+        np.array(model.hessian, dtype=float, order="C"),
+        np.array(model.rows, dtype=float, order="C"),
+        np.array(model.g, dtype=float, order="C"),
+        float(model.scale), float(damping.shift), float(damping.epsilon),
+        float(damping.lambda_max), float(damping.floor), float(extra),
+        model.curvature is None, dq,
+    )
+    if not ok:
+        return None
+    return NewtonStep(dq, lam, mu_min, mu_max)
+
+
 def _spd_solve(a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
     """``a^-1 b`` by Cholesky (a is overwritten), or None if a is not positive definite."""
     c, info = lapack.dpotrf(a, lower=0, clean=0, overwrite_a=1)
@@ -352,8 +376,9 @@ def newton_step(
             and ``curvature`` are used.
         damping: The rule's parameters.
         extra: Added to lambda [J/rad^2].
-        backend: ``numba`` or ``numpy`` for the safeguarded rule; None reads
-            ``NEWTONAPF_KERNELS`` (:func:`newtonapf.kernels.backend_name`).
+        backend: ``numba`` or ``numpy`` for the safeguarded rule and for the paper
+            rule up to 32 joints; None reads ``NEWTONAPF_KERNELS``
+            (:func:`newtonapf.kernels.backend_name`).
     """
     g = model.g
     nq = g.shape[0]
@@ -362,14 +387,18 @@ def newton_step(
     if not np.any(g):
         return NewtonStep(np.zeros(nq), 0.0, 0.0, 0.0)
     diag = np.diag_indices(nq)
+    name = kernels.backend_name() if backend is None else backend
+    if name not in kernels.BACKENDS:
+        raise UnknownNameError("backend", name, kernels.BACKENDS)
     if damping.lambda_max == 0.0:
         lam0 = damping.floor * model.scale + extra
-        name = kernels.backend_name() if backend is None else backend
-        if name not in kernels.BACKENDS:
-            raise UnknownNameError("backend", name, kernels.BACKENDS)
         solve = _compiled_step if name == "numba" else _definite_step
         dq, lam, bracket, nfact = solve(model.hessian, g, lam0, damping.shift)
         return NewtonStep(dq, lam, None, None, bracket, nfact)
+    if nq <= _SMALL and name == "numba":
+        step = _compiled_dls(model, damping, extra)
+        if step is not None:
+            return step
     if nq <= _SMALL:
         # One symmetric eigendecomposition gives the spectrum and the step. Eigenvectors
         # the task rows do not see (|B v| ~ 0) are directions g has no component along:
