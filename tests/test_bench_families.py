@@ -22,6 +22,8 @@ from newtonapf.scene.build import scene_from_dict
 from newtonapf.scene.spatial import HOME
 
 SAMPLE = 30
+RANDOM = sorted(name for name, fam in FAMILIES.items() if not fam.fixed)
+"""The families that draw their scenes (``scenes`` names files instead)."""
 
 
 def rng_for(seed: int, index: int = 0, attempt: int = 0) -> np.random.Generator:
@@ -136,7 +138,7 @@ def test_single_numbers_are_fixed_values() -> None:
 # --------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", sorted(FAMILIES))
+@pytest.mark.parametrize("name", RANDOM)
 def test_same_seed_same_scene_other_seed_other_scene(name: str) -> None:
     fam = get_family(name)
     p = fam.check({})
@@ -150,7 +152,7 @@ def test_same_seed_same_scene_other_seed_other_scene(name: str) -> None:
         assert c.scene != a.scene
 
 
-@pytest.mark.parametrize("name", sorted(FAMILIES))
+@pytest.mark.parametrize("name", RANDOM)
 def test_draws_are_plain_python_with_flat_meta(name: str) -> None:
     for d in sample(name, n=10):
         assert is_plain(d.scene), d.scene
@@ -158,7 +160,7 @@ def test_draws_are_plain_python_with_flat_meta(name: str) -> None:
         assert all(type(v) in (float, int, str, bool) for v in d.meta.values()), d.meta
 
 
-@pytest.mark.parametrize("name", sorted(FAMILIES))
+@pytest.mark.parametrize("name", RANDOM)
 def test_loader_accepts_most_draws(name: str) -> None:
     # Every family places obstacles clear of the start arm by rho0 plus a margin and
     # keeps the goal out of every obstacle's forbidden zone, so the loader has nothing

@@ -6,6 +6,9 @@ fixes both the seed sequence and PCG64 across platforms, so the same suite gives
 same scenes on any machine. A draw the loader refuses (a start in collision, a goal out
 of reach, ...) is drawn again with the next attempt; the number of redraws is kept
 with the scene and reported.
+
+A fixed family (:attr:`~newtonapf.bench.families.Family.fixed`, named scene files) has
+nothing to draw: scene ``i`` is its ``i``-th, and a refusal is an error.
 """
 
 from __future__ import annotations
@@ -54,8 +57,16 @@ def draw_scene(family: Family, params: Mapping[str, Any], seed: int, index: int)
     Raises:
         InputError: Naming ``family_params`` when :data:`MAX_ATTEMPTS` draws in a row
             were refused (the parameters cannot make a valid scene), with the last
-            refusal.
+            refusal; for a fixed family, naming ``family_params`` when the loader
+            refuses its scene.
     """
+    if family.pick is not None:
+        d = family.pick(index, params)
+        try:
+            scene_from_dict(d.scene, source=f"scene {index}")
+        except InputError as e:
+            raise InputError("family_params", f"scene {index} is refused: {e}") from None
+        return DrawnScene(index, d.scene, dict(d.meta), 0)
     refusals: list[str] = []
     for attempt in range(MAX_ATTEMPTS):
         d = family.draw(scene_rng(seed, index, attempt), params)

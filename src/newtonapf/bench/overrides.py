@@ -6,7 +6,8 @@ array (``obstacles.0.radius``). Missing tables on the way are created, so
 the result: an override never bypasses validation.
 
 Keys under ``bench.`` are not scene keys but settings of the run itself
-(:data:`RUN_KEYS`); :func:`split_run_keys` takes them out before the scene is built.
+(:data:`RUN_KEYS`, :data:`ALPHA_SCALE`); :func:`split_run_keys` takes them out before the
+scene is built, and :func:`run_table` applies both kinds.
 """
 
 from __future__ import annotations
@@ -25,7 +26,14 @@ MODES = ("plan", "control")
 """``bench.mode``: solve offline with the planner, or run the controller in simulated time."""
 
 RUN_KEYS = {"bench.mode": MODES}
-"""The ``bench.`` keys and their valid values."""
+"""The ``bench.`` keys that take one of a list of values, and those values."""
+
+ALPHA_SCALE = "bench.alpha_scale"
+"""A factor > 0 on the run's ``solver.alpha`` [rad]: the scene's after the other
+overrides, else the solver's default. One grid over it moves the alphas of scenes that
+set their own by one factor and keeps their ratios (``suites/paper_table4.toml``: the
+paper's rows, whose gradient-descent and momentum alphas are Newton's halved and
+quartered)."""
 
 
 def check_key(key: Any, where: str) -> str:
@@ -47,8 +55,8 @@ def check_key(key: Any, where: str) -> str:
     if any(p == "" for p in parts):
         raise InputError(where, f"{key!r} is not a dotted key (an empty segment)")
     if parts[0] == RUN_PREFIX:
-        if key not in RUN_KEYS:
-            raise UnknownNameError(where, str(key), RUN_KEYS)
+        if key not in RUN_KEYS and key != ALPHA_SCALE:
+            raise UnknownNameError(where, str(key), (*RUN_KEYS, ALPHA_SCALE))
         return str(key)
     if parts[0] not in TOP_KEYS:
         raise UnknownNameError(where, parts[0], (*TOP_KEYS, RUN_PREFIX))
@@ -101,4 +109,32 @@ def apply_overrides(scene: Mapping[str, Any], overrides: Mapping[str, Any]) -> d
                     node = node.setdefault(part, {})
             else:
                 raise InputError(key, f"{'.'.join(parts[:depth])} is not a table")
+    return out
+
+
+def run_table(scene: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """The scene table a run builds: its scene overrides, then :data:`ALPHA_SCALE`.
+
+    Args:
+        scene: The drawn scene table.
+        overrides: The run's overrides, ``bench.`` keys included.
+
+    Returns:
+        A new table; ``scene`` is unchanged.
+
+    Raises:
+        InputError: As :func:`apply_overrides`.
+    """
+    scene_keys, run_keys = split_run_keys(overrides)
+    out = apply_overrides(scene, scene_keys)
+    scale = run_keys.get(ALPHA_SCALE.split(".", 1)[1])
+    if scale is not None:
+        from newtonapf.solver.run import SolverSettings
+
+        solver = out.get("solver")
+        if not isinstance(solver, dict):
+            solver = out["solver"] = {}
+        alpha = solver.get("alpha", SolverSettings.alpha)
+        if isinstance(alpha, (int, float)) and not isinstance(alpha, bool):
+            solver["alpha"] = float(alpha) * float(scale)
     return out

@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from newtonapf.bench.families import Family, get_family
-from newtonapf.bench.overrides import RUN_KEYS, check_key
+from newtonapf.bench.overrides import ALPHA_SCALE, RUN_KEYS, check_key
 from newtonapf.errors import InputError
 from newtonapf.scene import schema
 from newtonapf.scene.load import read_toml
@@ -183,6 +183,11 @@ def _check_override(key: str, value: Any, where: str) -> None:
     if key in RUN_KEYS and value not in RUN_KEYS[key]:
         choices = ", ".join(RUN_KEYS[key])
         raise SuiteError(where, f"must be one of {choices}, got {schema.describe(value)}")
+    if key == ALPHA_SCALE:
+        try:
+            schema.number(value, where, "", gt=0.0)
+        except InputError as e:
+            raise SuiteError(e.field, e.reason) from None
 
 
 def _grid(value: Any, variants: tuple[Variant, ...]) -> dict[str, list[Any]]:
@@ -226,6 +231,9 @@ def suite_from_dict(d: Any, source: str = "<dict>") -> Suite:
         count = schema.integer(t["count"], "count", ge=1)
         timeout = schema.number(t.get("timeout", DEFAULT_TIMEOUT), "timeout", "s", gt=0.0)
         params = family.check(t.get("family_params", {}))
+        if family.size is not None and count != family.size(params):
+            raise SuiteError("count", f"must be {family.size(params)}, the number of scenes "
+                                      f"family {family.name!r} names, got {count}")
         variants = _variants(t.get("variants"))
         grid = _grid(t.get("grid"), variants)
     except SuiteError:

@@ -14,7 +14,7 @@ from typing import Any
 from newtonapf.bench.draw import DrawnScene, draw_scene
 from newtonapf.bench.executor import Cluster, Job, JobFunction, execute
 from newtonapf.bench.journal import Journal
-from newtonapf.bench.overrides import apply_overrides, split_run_keys
+from newtonapf.bench.overrides import run_table, split_run_keys
 from newtonapf.bench.suite import RunId, Suite, SuiteError
 from newtonapf.bench.task import RunSpec, failed_row
 from newtonapf.bench.task import run as run_task
@@ -55,7 +55,7 @@ def check_overrides(suite: Suite, scene0: DrawnScene) -> None:
             overrides = {**variant.overrides, **point}
             scene_keys, _ = split_run_keys(overrides)
             try:
-                scene_from_dict(apply_overrides(scene0.scene, scene_keys), source="scene 0")
+                scene_from_dict(run_table(scene0.scene, overrides), source="scene 0")
             except InputError as e:
                 key = next((k for k in scene_keys
                             if e.field == k or e.field.startswith(k + ".")

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from newtonapf.bench.executor import error_message
-from newtonapf.bench.overrides import apply_overrides, split_run_keys
+from newtonapf.bench.overrides import run_table, split_run_keys
 from newtonapf.errors import InputError
 
 STATUSES = ("ok", "refused", "nan", "timeout", "error")
@@ -140,14 +140,13 @@ def run(spec: RunSpec) -> dict[str, Any]:
     from newtonapf.scene.build import scene_from_dict
 
     t0 = time.perf_counter()
-    scene_keys, _ = split_run_keys(spec.overrides)
     row = _head(spec, "ok", None, None)
     mode = row["mode"]
     check = _deadline(spec.timeout)
     try:
         with np.errstate(all="ignore"):
             try:
-                scene = scene_from_dict(apply_overrides(spec.scene, scene_keys),
+                scene = scene_from_dict(run_table(spec.scene, spec.overrides),
                                         source=spec.id)
             except InputError as e:
                 row.update(status="refused", reason="refused", error=str(e))

@@ -6,11 +6,12 @@ from newtonapf.bench.families.base import Draw, Family
 from newtonapf.bench.families.dynamic import DYNAMIC
 from newtonapf.bench.families.hyper import HYPER_REDUNDANT
 from newtonapf.bench.families.planar import PLANAR_RANDOM
+from newtonapf.bench.families.scenes import SCENES
 from newtonapf.bench.families.spatial import SPATIAL_RANDOM
 from newtonapf.errors import UnknownNameError
 
 FAMILIES: dict[str, Family] = {
-    f.name: f for f in (PLANAR_RANDOM, SPATIAL_RANDOM, HYPER_REDUNDANT, DYNAMIC)
+    f.name: f for f in (PLANAR_RANDOM, SPATIAL_RANDOM, HYPER_REDUNDANT, DYNAMIC, SCENES)
 }
 """Family name -> family."""
 

@@ -6,6 +6,11 @@ the same seed gives the same scene table on any machine. A draw returns plain Py
 (dict, list, float, int, str, bool), the table :func:`newtonapf.scene.build.scene_from_dict`
 builds; the suite loader redraws a table it refuses.
 
+A *fixed* family has no randomness: instead of ``draw`` it has ``pick(index, params)``,
+scene ``index`` of a list its parameters name, and ``size(params)``, how many there
+are (the ``scenes`` family: named scene files). Nothing is redrawn: a scene the loader
+refuses is the suite's mistake.
+
 Parameters that are ranges are written ``[lo, hi]`` (counts: integers, both ends
 included); a single number is a fixed value. :meth:`Family.check` turns every range into
 its ``[lo, hi]`` form, so a checked table checks again to itself.
@@ -48,24 +53,39 @@ class Family:
         name: The family's name, the suite's ``family`` key.
         defaults: Every ``[family_params]`` key with its default.
         mode: ``"plan"`` (scenes for the solver) or ``"control"`` (for the controller).
-        draw: ``(rng, params) -> Draw``; ``params`` as :meth:`check` returns them.
+        draw: ``(rng, params) -> Draw``; ``params`` as :meth:`check` returns them. None
+            for a fixed family.
         checks: ``[family_params]`` key -> its checker; the same keys as ``defaults``.
         relate: Checks rules between keys of the checked table (``rho1 > rho0``); raises
             InputError naming one of them. None: no such rules.
+        pick: A fixed family's ``(index, params) -> Draw``, scene ``index`` (from 0) of
+            the ones its ``params`` name; None for a random family.
+        size: A fixed family's ``params -> int``, its number of scenes.
     """
 
     name: str
     defaults: Mapping[str, Any]
     mode: str
-    draw: Callable[[np.random.Generator, Mapping[str, Any]], Draw]
+    draw: Callable[[np.random.Generator, Mapping[str, Any]], Draw] | None
     checks: Mapping[str, Checker] = field(default_factory=dict)
     relate: Callable[[Mapping[str, Any]], None] | None = None
+    pick: Callable[[int, Mapping[str, Any]], Draw] | None = None
+    size: Callable[[Mapping[str, Any]], int] | None = None
 
     def __post_init__(self) -> None:
         if set(self.checks) != set(self.defaults):
             raise ValueError(f"family {self.name!r}: checks and defaults name different keys")
         if self.mode not in ("plan", "control"):
             raise ValueError(f"family {self.name!r}: mode must be 'plan' or 'control'")
+        if (self.draw is None) == (self.pick is None):
+            raise ValueError(f"family {self.name!r}: give draw (random) or pick (fixed)")
+        if (self.pick is None) != (self.size is None):
+            raise ValueError(f"family {self.name!r}: a fixed family needs pick and size")
+
+    @property
+    def fixed(self) -> bool:
+        """Whether the family names its scenes (``pick``) rather than drawing them."""
+        return self.pick is not None
 
     def check(self, params: Mapping[str, Any]) -> dict[str, Any]:
         """``[family_params]`` validated and filled with defaults.
