@@ -49,6 +49,15 @@ def test_tables_hold_the_papers_numbers_beside_ours(out):
     # Parameters are spelled out, not printed as a Python dict.
     assert "{" not in t4 and "alpha[newton]=" in t4 and "alpha[momentum]=" in t4
     assert "Parameters: k_att=1, k_rep=0.0025, rho0=0.03, rho1=0.13" in t2
+    # The second column of ours, at the paper map's closest grid setting, printed under it.
+    from newtonapf.reproduce.config import CLOSEST
+
+    for table in (t2, t4):
+        assert "| Ours (closest grid setting): " in table.splitlines()[2]
+        line = next(ln for ln in table.splitlines()
+                    if ln.startswith("Ours (closest grid setting): "))
+        assert f"k_rep={CLOSEST['field.k_rep']:g}" in line
+        assert f"rho1={CLOSEST['field.rho1']:g}" in line
 
 
 def test_results_json_floats_are_written_rounded(out):

@@ -2,7 +2,9 @@
 
 ``run(out_dir)`` is what ``newtonapf reproduce`` calls. Each row of Tables 2 and 4 is
 one scene file under ``newtonapf/scenes/paper/`` (:mod:`newtonapf.reproduce.config`
-names them); docs/reproduction.md explains each choice.
+names them); docs/reproduction.md explains each choice. The tables have a second column
+of ours, the same rows at the grid point of the paper map nearest the paper
+(:data:`~newtonapf.reproduce.config.CLOSEST`, :mod:`newtonapf.reproduce.papermap`).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from typing import Any
 from newtonapf.reproduce import config
 from newtonapf.reproduce.runs import Run, run_row
 
-__all__ = ["collect", "results_table", "rounded", "run"]
+__all__ = ["collect", "results_table", "rounded", "run", "tables_markdown"]
 
 SIGNIFICANT_DIGITS = 12
 """Significant digits of every float written to ``results.json``."""
@@ -54,11 +56,14 @@ def _params(r: Run) -> dict:
         "rho0": f["rho0"],
         "rho1": f["rho1"],
         "repulsion": f["repulsion"],
+        "stall_window": r.settings.stall_window,
     }
 
 
 def collect(
-    quick: bool = False, progress: Callable[[str], None] | None = None
+    quick: bool = False,
+    progress: Callable[[str], None] | None = None,
+    setting: Mapping[str, Any] | None = None,
 ) -> dict[str, dict[str, Run]]:
     """Solve every row of both tests from its scene file.
 
@@ -66,17 +71,21 @@ def collect(
         quick: Cap every run at :data:`~newtonapf.reproduce.config.QUICK_ITERATIONS`
             iterations (for smoke tests); the numbers are then not the reproduction's.
         progress: Called with one line of progress text now and then.
+        setting: Overrides applied to every row, by the paper map's keys (for the second
+            column: :data:`~newtonapf.reproduce.config.CLOSEST`); None for the files as
+            written.
 
     Returns:
         ``runs[test][label]``, in the order of :data:`~newtonapf.reproduce.config.ROWS`.
     """
     say = progress or (lambda _msg: None)
     cap = config.QUICK_ITERATIONS if quick else None
+    where = "" if not setting else ", at the closest grid setting"
     runs: dict[str, dict[str, Run]] = {t: {} for t in config.TESTS}
     for test in config.TESTS:
         for label in config.ROWS[test]:
-            say(f"{test}: {label}, scene scenes/paper/{config.scene_file(test, label)}")
-            runs[test][label] = run_row(test, label, cap, progress=say)
+            say(f"{test}: {label}, scene scenes/paper/{config.scene_file(test, label)}{where}")
+            runs[test][label] = run_row(test, label, cap, progress=say, setting=setting)
     return runs
 
 
@@ -96,12 +105,80 @@ def _alphas(rows: Mapping[str, Run]) -> float | dict[str, float]:
     return values.pop() if len(values) == 1 else alphas
 
 
+def _clearances(rows: Mapping[str, Run]) -> dict[str, float]:
+    """Table 2's entries of one column: each row's last-link clearance [m]."""
+    from newtonapf.reproduce import tables
+
+    return {m: tables.min_last_link_clearance(r.result) for m, r in rows.items()}
+
+
+def _table2_params(rows: Mapping[str, Run]) -> dict:
+    return rounded({**_params(rows["newton"]), "alpha": _alphas(rows)})
+
+
+def _table4_params(rows: Mapping[str, Run]) -> dict:
+    params = {**_params(rows["newton"]), "alpha": _alphas(rows)}
+    params["safeguarded repulsion"] = rows["safeguarded"].scene.config["field"]["repulsion"]
+    return rounded(params)
+
+
+def _source_line() -> str:
+    """Where the second column's setting comes from, one line."""
+    keys = ", ".join(f"{k}={v:g}" for k, v in config.CLOSEST.items())
+    return (f"\nThe closest grid setting ({keys}) is the grid point of the paper map "
+            f"({config.MAP_FOLDER}/map.md) with the least sum of squared log ratios of "
+            "Table 4's three counts to the paper's; docs/reproduction.md explains both "
+            "columns.\n")
+
+
+def tables_markdown(
+    runs: Mapping[str, Mapping[str, Run]], near: Mapping[str, Mapping[str, Run]]
+) -> tuple[str, str]:
+    """The text of ``table2.md`` and ``table4.md``.
+
+    Args:
+        runs: The rows at the reproduction's own setting (:func:`collect`), the column
+            ``Ours``.
+        near: The same rows at :data:`~newtonapf.reproduce.config.CLOSEST`, the column
+            ``Ours (closest grid setting)``.
+
+    Returns:
+        ``(table2, table4)``, each with its title, its parameter lines and the line that
+        says where the second column's setting comes from.
+    """
+    from newtonapf.reproduce import tables
+
+    t1, t2, n1, n2 = runs["test1"], runs["test2"], near["test1"], near["test2"]
+    table2 = (
+        "# Table 2: minimum rho(15, j) - rho0 of the last link, Test 1\n\n"
+        + tables.table2_markdown(_clearances(t1), _table2_params(t1), _clearances(n1),
+                                 _table2_params(n1))
+        + _source_line()
+    )
+    iters, notes = tables.iterations_to_goal({m: r.result for m, r in t2.items()})
+    table4 = (
+        "# Table 4: iterations to the 0.02 m goal tolerance, Test 2\n\n"
+        + tables.table4_markdown(
+            iters, notes, _table4_params(t2),
+            tables.iterations_to_goal({m: r.result for m, r in n2.items()}),
+            _table4_params(n2),
+        )
+        + _source_line()
+    )
+    return table2, table4
+
+
 def run(
     out_dir: Path | str = "reproduction",
     quick: bool = False,
     progress: Callable[[str], None] | None = None,
 ) -> dict:
     """Run both tests and write results.json, table2.md, table4.md, PNGs and the GIF.
+
+    Every row runs twice: as its scene file says (results.json, the figures and the
+    tables' ``Ours`` column), and at the closest grid setting of the paper map
+    (:data:`~newtonapf.reproduce.config.CLOSEST`, the column ``Ours (closest grid
+    setting)``), read from the config, not searched again.
 
     Args:
         out_dir: Output directory, created if missing.
@@ -112,28 +189,20 @@ def run(
     Returns:
         The ``results.json`` content.
     """
-    from newtonapf.reproduce import figures, tables
+    from newtonapf.reproduce import figures
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     say = progress or (lambda _msg: None)
     runs = collect(quick, say)
+    near = collect(quick, say, config.CLOSEST)
     results = results_table(runs)
     (out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
 
+    table2, table4 = tables_markdown(runs, near)
+    (out / "table2.md").write_text(table2)
+    (out / "table4.md").write_text(table4)
     t1, t2 = runs["test1"], runs["test2"]
-    ours2 = {m: tables.min_last_link_clearance(r.result) for m, r in t1.items()}
-    (out / "table2.md").write_text(
-        "# Table 2: minimum rho(15, j) - rho0 of the last link, Test 1\n\n"
-        + tables.table2_markdown(ours2, rounded({**_params(t1["newton"]), "alpha": _alphas(t1)}))
-    )
-    iters, notes = tables.iterations_to_goal({m: r.result for m, r in t2.items()})
-    params = {**_params(t2["newton"]), "alpha": _alphas(t2)}
-    params["safeguarded repulsion"] = t2["safeguarded"].scene.config["field"]["repulsion"]
-    (out / "table4.md").write_text(
-        "# Table 4: iterations to the 0.02 m goal tolerance, Test 2\n\n"
-        + tables.table4_markdown(iters, notes, rounded(params))
-    )
     say("figures")
     scene1 = figures.SceneGeometry.from_problem(
         t1["newton"].scene.problem, t1["newton"].settings.tolerance

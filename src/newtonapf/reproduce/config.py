@@ -35,6 +35,23 @@ ALPHA_GRID = tuple(float(a) for a in np.round(0.0025 * 2.0 ** (np.arange(13) / 2
 """Candidate fixed step lengths [rad] of the alpha search: 0.0025 to 0.16, a factor
 sqrt(2) apart."""
 
+CLOSEST: dict[str, float] = {
+    "bench.alpha_scale": 1.0,
+    "field.k_rep": 0.0025,
+    "field.rho1": 0.13,
+    "solver.stall_window": 60000,
+}
+"""The grid point of the paper map (``docs/bench/paper_table4/map.md``) that its criterion
+puts nearest the paper's Table 4, with every override its runs had, by the suite's keys
+(``suites/paper_table4.toml``; ``solver.stall_window``: no stagnation stop).
+``reproduce`` runs every row with these overrides for the tables' second column,
+``Ours (closest grid setting)``; it does not run the sweep. Copied from the map by hand,
+as the alphas of the row scenes are from the alpha search; ``tests/test_paper_map.py``
+checks that it is the map's choice and that the rows give the map's numbers."""
+
+MAP_FOLDER = "docs/bench/paper_table4"
+"""Where the paper map is published (in a clone of the repository)."""
+
 QUICK_ITERATIONS = 300
 """Iteration cap of every run in quick mode (smoke tests; not the reproduction's numbers)."""
 

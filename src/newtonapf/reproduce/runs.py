@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -10,7 +10,7 @@ from typing import Any
 
 from newtonapf.errors import UnknownNameError
 from newtonapf.reproduce import config
-from newtonapf.scene import Scene, load_scene
+from newtonapf.scene import Scene, load_scene, read_toml, scene_from_dict
 from newtonapf.solver.run import PlanResult, SolverSettings, solve
 
 Progress = Callable[[str], None]
@@ -57,9 +57,22 @@ def scene_path(test: str, label: str) -> Path:
     return Path(str(folder / config.scene_file(test, label)))
 
 
-def load_row(test: str, label: str) -> Scene:
-    """The row's scene, with every setting of the reproduction (see :func:`scene_path`)."""
-    return load_scene(scene_path(test, label))
+def load_row(test: str, label: str, overrides: Mapping[str, Any] | None = None) -> Scene:
+    """The row's scene, with every setting of the reproduction (see :func:`scene_path`).
+
+    Args:
+        test: ``test1`` or ``test2``.
+        label: One of ``config.ROWS[test]``.
+        overrides: Dotted keys applied to the file's table first, as ``newtonapf bench``
+            applies a suite's (:func:`newtonapf.bench.overrides.run_table`, so
+            ``bench.alpha_scale`` scales the row's alpha); None for the file as written.
+    """
+    path = scene_path(test, label)
+    if not overrides:
+        return load_scene(path)
+    from newtonapf.bench.overrides import run_table
+
+    return scene_from_dict(run_table(read_toml(path), overrides), source=str(path), path=path)
 
 
 def _reporter(test: str, label: str, progress: Progress) -> Callable[[Any], None]:
@@ -86,6 +99,7 @@ def run_row(
     max_iterations: int | None = None,
     alpha: float | None = None,
     progress: Progress | None = None,
+    setting: Mapping[str, Any] | None = None,
 ) -> Run:
     """Solve one row as its scene file says, optionally capped or with another alpha.
 
@@ -95,11 +109,13 @@ def run_row(
         max_iterations: Replaces the file's ``solver.max_iterations`` (quick mode).
         alpha: Replaces the file's ``solver.alpha`` [rad] (the alpha search).
         progress: Called with one line of text now and then.
+        setting: Overrides of a grid point of the paper map, by the suite's dotted keys
+            (see :func:`load_row`), such as :data:`~newtonapf.reproduce.config.CLOSEST`.
 
     Returns:
         The run.
     """
-    scene = load_row(test, label)
+    scene = load_row(test, label, setting)
     overrides: dict[str, Any] = {}
     if max_iterations is not None:
         overrides["max_iterations"] = max_iterations

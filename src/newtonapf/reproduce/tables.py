@@ -3,6 +3,11 @@
 Method keys follow :mod:`newtonapf.reproduce.runs`: ``newton``, ``gd``, ``momentum`` and
 ``safeguarded`` (Newton's direction with the safeguarded step policy, which the paper
 does not have). Keys the paper has no row for are added below its rows with ``n/a``.
+
+Our numbers may come in two columns: ``Ours``, the reproduction's own setting, and
+:data:`CLOSEST` (``Ours (closest grid setting)``), the same rows at the grid point of the
+paper map nearest the paper (docs/reproduction.md), each with its parameter line under
+the table.
 """
 
 from __future__ import annotations
@@ -26,6 +31,9 @@ LABELS: dict[str, str] = {
 }
 """Row labels, by method key; the Table 2 label of ``gd`` is ``Gradient descent``."""
 
+CLOSEST = "Ours (closest grid setting)"
+"""Title of the second column of ours: the rows at the paper map's nearest grid point."""
+
 
 def _label(key: str, table: int) -> str:
     if table == 2 and key == "gd":
@@ -45,7 +53,7 @@ def _format(value: Any) -> str:
     return str(value)
 
 
-def parameter_line(params: Mapping[str, Any] | None) -> str:
+def parameter_line(params: Mapping[str, Any] | None, head: str = "Parameters") -> str:
     """``Parameters: k_att=1, k_rep=0.0025, ...`` (numbers as ``%g``), or ``""``.
 
     A value that is itself a mapping, such as one alpha per method, becomes one entry
@@ -54,6 +62,7 @@ def parameter_line(params: Mapping[str, Any] | None) -> str:
     Args:
         params: Name to value; values may be strings that carry their own units, or
             mappings of such values.
+        head: The line's first word(s), before the colon.
     """
     if not params:
         return ""
@@ -63,35 +72,50 @@ def parameter_line(params: Mapping[str, Any] | None) -> str:
             parts += [f"{k}[{sub}]={_format(x)}" for sub, x in v.items()]
         else:
             parts.append(f"{k}={_format(v)}")
-    return "Parameters: " + ", ".join(parts)
+    return f"{head}: " + ", ".join(parts)
 
 
-def _join(rows: list[list[str]], params: Mapping[str, Any] | None) -> str:
+def _join(
+    rows: list[list[str]],
+    params: Mapping[str, Any] | None,
+    closest_params: Mapping[str, Any] | None = None,
+) -> str:
     lines = ["| " + " | ".join(r) + " |" for r in rows]
     lines.insert(1, "|" + "|".join("---" for _ in rows[0]) + "|")
     text = "\n".join(lines) + "\n"
-    line = parameter_line(params)
-    return text + (f"\n{line}\n" if line else "")
+    for line in (parameter_line(params), parameter_line(closest_params, CLOSEST)):
+        text += f"\n{line}\n" if line else ""
+    return text
 
 
 def table2_markdown(
-    ours: Mapping[str, float], params: Mapping[str, Any] | None = None
+    ours: Mapping[str, float],
+    params: Mapping[str, Any] | None = None,
+    closest: Mapping[str, float] | None = None,
+    closest_params: Mapping[str, Any] | None = None,
 ) -> str:
     """Table 2: minimum clearance of the last link over Test 1, paper and ours.
 
     Args:
         ours: Method key to our minimum ``rho(15, j) - rho0`` [m] over the run and all j.
         params: Parameters printed in one line under the table.
+        closest: The same at the closest grid setting, a column :data:`CLOSEST`; None
+            for no such column.
+        closest_params: That setting, printed in a line ``Ours (closest grid setting):``.
 
     Returns:
-        A markdown table ``Method | Paper (m) | Ours (m)`` and the parameter line.
+        A markdown table ``Method | Paper (m) | Ours (m) [| Ours (closest...) (m)]`` and
+        the parameter lines.
     """
-    rows = [["Method", "Paper: minimum distance (m)", "Ours: minimum distance (m)"]]
+    columns = [ours] if closest is None else [ours, closest]
+    titles = ["Ours", CLOSEST][: len(columns)]
+    rows = [["Method", "Paper: minimum distance (m)",
+             *(f"{t}: minimum distance (m)" for t in titles)]]
     for key in _order(PAPER_TABLE2, ours):
         paper = f"{PAPER_TABLE2[key]:.4f}" if key in PAPER_TABLE2 else "n/a"
-        mine = f"{ours[key]:.4f}" if key in ours else "not run"
-        rows.append([_label(key, 2), paper, mine])
-    return _join(rows, params)
+        mine = [f"{c[key]:.4f}" if key in c else "not run" for c in columns]
+        rows.append([_label(key, 2), paper, *mine])
+    return _join(rows, params, closest_params if closest is not None else None)
 
 
 def _ratio(value: int | None, ref: int | None) -> str:
@@ -100,10 +124,20 @@ def _ratio(value: int | None, ref: int | None) -> str:
     return f"{value / ref:.1f}"
 
 
+def _iterations(ours: Mapping[str, int | None], notes: Mapping[str, str], key: str) -> str:
+    if key not in ours:
+        return "not run"
+    if ours[key] is None:
+        return f"not reached ({notes.get(key, 'no reason given')})"
+    return str(ours[key])
+
+
 def table4_markdown(
     ours: Mapping[str, int | None],
     notes: Mapping[str, str],
     params: Mapping[str, Any] | None = None,
+    closest: tuple[Mapping[str, int | None], Mapping[str, str]] | None = None,
+    closest_params: Mapping[str, Any] | None = None,
 ) -> str:
     """Table 4: iterations to the goal in Test 2, paper and ours, with ratios to Newton.
 
@@ -116,30 +150,30 @@ def table4_markdown(
             ``not reached (reason)``; a missing reason prints ``not reached (no reason
             given)``.
         params: Parameters printed in one line under the table.
+        closest: ``(ours, notes)`` at the closest grid setting, two columns
+            :data:`CLOSEST`; None for no such columns.
+        closest_params: That setting, printed in a line ``Ours (closest grid setting):``.
 
     Returns:
-        A markdown table and the parameter line.
+        A markdown table and the parameter lines.
     """
+    columns = [(ours, notes)] if closest is None else [(ours, notes), closest]
+    titles = ["Ours", CLOSEST][: len(columns)]
     rows = [["Method", "Paper: iterations", "Paper: ratio to Newton",
-             "Ours: iterations", "Ours: ratio to Newton"]]
+             *(f"{t}: {what}" for t in titles for what in ("iterations", "ratio to Newton"))]]
     paper_ref = PAPER_TABLE4["newton"]
-    ours_ref = ours.get("newton")
     for key in _order(PAPER_TABLE4, ours):
         paper = PAPER_TABLE4.get(key)
-        if key not in ours:
-            mine = "not run"
-        elif ours[key] is None:
-            mine = f"not reached ({notes.get(key, 'no reason given')})"
-        else:
-            mine = str(ours[key])
+        mine = []
+        for counts, why in columns:
+            mine += [_iterations(counts, why, key), _ratio(counts.get(key), counts.get("newton"))]
         rows.append([
             _label(key, 4),
             "n/a" if paper is None else str(paper),
             _ratio(paper, paper_ref),
-            mine,
-            _ratio(ours.get(key), ours_ref),
+            *mine,
         ])
-    return _join(rows, params)
+    return _join(rows, params, closest_params if closest is not None else None)
 
 
 def min_last_link_clearance(result: PlanResult) -> float:
