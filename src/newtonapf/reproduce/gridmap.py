@@ -44,6 +44,7 @@ ROWS: dict[str, tuple[str, str]] = {
 TARGET = 0.25
 """The target's tolerance: each Test 2 count within this fraction of the paper's."""
 
+
 @dataclass(frozen=True)
 class Setting:
     """One grid point's values.
