@@ -14,6 +14,7 @@ import argparse
 import importlib
 import json
 import os
+import re
 import signal
 import sys
 import time
@@ -31,11 +32,13 @@ from newtonapf.errors import NewtonAPFError
 from newtonapf.interrupts import is_interrupt
 from newtonapf.problem import Problem
 from newtonapf.progress import TerminalProgress, wants_progress
-from newtonapf.scene import load_scene
+from newtonapf.scene import Scene, load_scene
 from newtonapf.solver import newton_step, solve
 from newtonapf.solver.policies import METHODS, POLICIES
-from newtonapf.solver.run import SolverSettings, default_damping
+from newtonapf.solver.run import PlanResult, SolverSettings, default_damping
 from newtonapf.summary import summarize, write_trajectory_csv
+from newtonapf.trajectory.formats import FORMATS
+from newtonapf.trajectory.retime import PATH_TOLERANCE
 
 PROG = "newtonapf"
 
@@ -50,6 +53,9 @@ SLOW_RUN = 60.0
 
 SLOW_ITERATION = 1.0
 """Estimated time of one iteration [s] beyond which ``plan`` says so before solving."""
+
+TIMINGS = ("toppra", "none")
+"""``plan --timing``: time-optimal along the verified path, or the bare iterates."""
 
 
 class CommandError(Exception):
@@ -72,9 +78,15 @@ def _add_progress_flags(parser: argparse.ArgumentParser) -> None:
                        help="no progress and no notes on stderr (errors still show)")
 
 
+def plain(text: str) -> str:
+    """``text`` for the terminal: reST literals and roles (:class:`X`) lose their markup."""
+    text = re.sub(r":[a-z]+:`~?([^`]*)`", r"\1", text)
+    return re.sub(r"``([^`]*)``", r"\1", text)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    parser = _Parser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = _Parser(prog=PROG, description=plain(__doc__.splitlines()[0]))
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(
         dest="command", metavar="COMMAND", required=True, parser_class=_Parser
@@ -87,7 +99,18 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--max-iterations", type=int, metavar="N",
                       help="override solver.max_iterations")
     plan.add_argument("--out", type=Path, metavar="TRAJ.csv",
-                      help="write the joint trajectory as CSV")
+                      help="write the trajectory: t,q1..qN,qd1..qdN,qdd1..qddN every "
+                           "1/control.rate s, timed along the verified path (see --timing)")
+    plan.add_argument("--timing", choices=TIMINGS,
+                      help="how --out is timed: toppra (default; time-optimal under the joint "
+                           "velocity and acceleration limits) or none (the iterates, "
+                           "iteration,q1..qN, no time)")
+    plan.add_argument("--format", choices=FORMATS,
+                      help="--out as csv (default) or joint_trajectory (JSON with the fields "
+                           "of ROS trajectory_msgs/JointTrajectory)")
+    plan.add_argument("--path-tolerance", type=float, metavar="RAD",
+                      help="largest distance of the timed --out from the verified path, in "
+                           f"joint space (default: {PATH_TOLERANCE:g} rad)")
     plan.add_argument("--json", type=Path, metavar="SUMMARY.json",
                       help="write the run summary as JSON")
     plan.add_argument("--plot", type=Path, metavar="DIR", help="write figures to DIR")
@@ -325,6 +348,36 @@ def _note(args: argparse.Namespace, text: str) -> None:
         print(f"{PROG}: {text}", file=sys.stderr, flush=True)
 
 
+def check_trajectory_flags(args: argparse.Namespace) -> None:
+    """Refuse, before solving, ``--timing``, ``--format`` and ``--path-tolerance`` misused."""
+    tol = args.path_tolerance
+    given = [(f, v) for f, v in (("--timing", args.timing), ("--format", args.format),
+                                 ("--path-tolerance", tol)) if v is not None]
+    if given and args.out is None:
+        raise CommandError(f"{given[0][0]} {given[0][1]}: needs --out")
+    if tol is not None and not (np.isfinite(tol) and tol > 0):
+        raise CommandError(f"--path-tolerance: must be a finite number > 0 [rad], got {tol}")
+    if args.timing == "none":
+        if args.format == "joint_trajectory":
+            raise CommandError("--format joint_trajectory: needs a timed trajectory, "
+                               "not --timing none (choose --timing toppra or --format csv)")
+        if tol is not None:
+            raise CommandError("--path-tolerance: needs a timed trajectory, not --timing none")
+
+
+def write_plan_trajectory(args: argparse.Namespace, scene: Scene, result: PlanResult) -> None:
+    """Write ``--out``: the iterates (``--timing none``) or the timed trajectory."""
+    if args.timing == "none":
+        write_trajectory_csv(args.out, result)
+        return
+    from newtonapf.trajectory import joint_names, scene_trajectory, write_trajectory
+
+    traj = scene_trajectory(scene, result.q, args.path_tolerance or PATH_TOLERANCE)
+    write_trajectory(args.out, traj, joint_names(scene.problem.robot), args.format or "csv")
+    _note(args, f"{args.out}: {traj.t.size} samples every {traj.dt * 1e3:.4g} ms, "
+                f"{traj.duration:.4g} s, within {traj.deviation:.2g} rad of the verified path")
+
+
 def cmd_plan(args: argparse.Namespace, signals: _Signals) -> int:
     """Check outputs, load, override, solve, report.
 
@@ -332,6 +385,7 @@ def cmd_plan(args: argparse.Namespace, signals: _Signals) -> int:
         0 when the goal was reached, 1 when not, 130/143 when interrupted.
     """
     check_outputs(args)
+    check_trajectory_flags(args)
     # Fail before the solve, not after it, when plotting is unavailable.
     plot_run = _optional("newtonapf.plotting", "plot_run", "--plot") if args.plot else None
     scene = load_scene(args.scene)
@@ -354,7 +408,7 @@ def cmd_plan(args: argparse.Namespace, signals: _Signals) -> int:
         result = solve(problem, scene.q0, settings, progress if shown else None)
     summary = summarize(result, problem, settings)
     if args.out is not None:
-        write_trajectory_csv(args.out, result)
+        write_plan_trajectory(args, scene, result)
     if args.json is not None:
         doc = {"scene": scene.name, "path": str(args.scene), **summary}
         args.json.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
@@ -370,14 +424,29 @@ def _print_simulation(name: str, s: dict[str, Any]) -> None:
     def fmt(v: float | None, unit: str, scale: float = 1.0) -> str:
         return "n/a" if v is None else f"{v * scale:.4g} {unit}"
 
-    state = "reached the goal" if s["converged"] else "did not reach the goal"
+    if s["converged"]:
+        state = "ended at the goal"
+    elif s.get("time_to_goal") is not None:
+        state = "reached the goal but did not end there"
+    else:
+        state = "did not reach the goal"
     print(f"{name}: {state} ({s['reason']}) after {s['ticks']} ticks at {s['rate']:g} Hz")
     print(f"  time to goal    {fmt(s['time_to_goal'], 's')}")
     print(f"  final error     {fmt(s['final_error'], 'm')}")
     if s.get("final_orientation_error") is not None:
         print(f"  orientation     {fmt(s['final_orientation_error'], 'rad')}")
+    print(f"  time at goal    {fmt(s['time_at_goal'], 's')}")
     print(f"  min clearance   {fmt(s['min_clearance'], 'm')}")
-    print(f"  violations      {s['violations']}, recoveries {s['recoveries']}")
+    print(f"  violations      {s['violations']}, recoveries {s['recoveries']}, safe stops "
+          f"{s['safe_stops']}, evasions {s['evasions']}, infeasible ticks "
+          f"{s['infeasible_ticks']}")
+    lim = s["limits"]
+    over = sum(a > b * 1.01 for key, peak in (("acceleration", "peak_joint_acceleration"),
+                                               ("jerk", "peak_joint_jerk"))
+               for a, b in zip(s[peak], lim[key], strict=True))
+    print(f"  peak accel      {max(s['peak_joint_acceleration'], default=0.0):.4g} rad/s^2, "
+          f"peak jerk {max(s['peak_joint_jerk'], default=0.0):.4g} rad/s^3, joints over a "
+          f"limit {over}, most reversals {max(s['velocity_reversals'], default=0)}")
     lat = s["latency_us"]
     print(f"  latency         p50 {fmt(lat['p50'], 'us')}, p99 {fmt(lat['p99'], 'us')}, "
           f"deadline misses {s['deadline_misses']}")
@@ -446,6 +515,9 @@ def cmd_reproduce(args: argparse.Namespace, signals: _Signals) -> int:
         out = run(args.out, args.quick, say)
     if signals.received is not None:
         raise KeyboardInterrupt
+    if isinstance(out, dict):  # the results: printed like plan's summary, quick or not
+        report = _optional("newtonapf.reproduce", "report_lines", "reproduce")
+        print("\n".join(report(out, args.out, args.quick)), flush=True)
     return out if isinstance(out, int) and not isinstance(out, bool) else 0
 
 
@@ -465,6 +537,7 @@ def cmd_bench(args: argparse.Namespace, signals: _Signals) -> int:
         interrupted (the rows so far are kept: rerun to resume).
     """
     from newtonapf.bench.display import SweepProgress
+    from newtonapf.bench.report import outcome_counts, outcome_text
     from newtonapf.bench.suite import load_suite
     from newtonapf.bench.sweep import run_suite
 
@@ -491,10 +564,9 @@ def cmd_bench(args: argparse.Namespace, signals: _Signals) -> int:
 
         result = run_suite(suite, out, workers=args.workers, scheduler=args.scheduler,
                            limit=args.limit, on_start=start, on_rows=progress.rows)
-    failed = sum(1 for r in result.rows if r.get("status") != "ok")
-    ok = sum(1 for r in result.rows if r.get("success"))
-    print(f"{suite.name}: {len(result.rows)} runs ({result.ran} run now), {ok} reached the goal, "
-          f"{failed} failed; wrote {out / 'runs.parquet'} and {out / 'summary.md'}")
+    counts = outcome_text(outcome_counts(result.rows))
+    print(f"{suite.name}: {len(result.rows)} runs ({result.ran} run now): {counts}; wrote "
+          f"{out / 'runs.parquet'} and {out / 'summary.md'}")
     return 0
 
 

@@ -44,7 +44,7 @@ from newtonapf.geometry.contacts import Contacts
 from newtonapf.geometry.obstacles import ObstacleSet
 from newtonapf.geometry.segments import closest_between_segments
 from newtonapf.geometry.shapes import Box, Capsule, HalfSpace, Mesh, Shape
-from newtonapf.validation import array, real
+from newtonapf.validation import array, one_or_n, real
 
 try:
     import coal
@@ -197,6 +197,10 @@ class _CoalConvexSet(ObstacleSet):
         for tf, t in zip(self._tf, self._t, strict=True):
             tf.setTranslation(t)
 
+    def bounding_spheres(self) -> tuple[np.ndarray, np.ndarray]:
+        """(M, 3) world centres [m] and (M,) radii [m] of the broad phase's spheres."""
+        return np.array(self._bs_center), np.array(self._bs_radius)
+
     def _pad_planes(self, planes: list[tuple[np.ndarray, np.ndarray]]) -> None:
         f = max((p[0].shape[0] for p in planes), default=0)
         self._pn = np.zeros((len(planes), f, 3))
@@ -348,7 +352,8 @@ class Meshes(_CoalConvexSet):
         self.rotations = _rotations(rotations, m, "obstacles.rotation")
         sc = array(scale, "obstacles.scale", finite=False)
         if sc.shape not in ((), (1,), (3,)):
-            raise InputError("obstacles.scale", f"must be one number or 3, got shape {sc.shape}")
+            raise InputError("obstacles.scale",
+                             f"must be one number or 3 numbers, got shape {sc.shape}")
         sc = np.broadcast_to(sc, (3,)).copy()
         if not np.all(np.isfinite(sc)) or np.any(sc <= 0):
             raise InputError("obstacles.scale", f"must be finite and > 0, got {scale}")
@@ -359,6 +364,9 @@ class Meshes(_CoalConvexSet):
     def _setup(self) -> None:
         loader = coal.MeshLoader()
         shapes, centers, radii, planes = [], [], [], []
+        self.hulls: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        """Per mesh, its hull in the mesh's frame: vertices (V, 3) [m], unit outward facet
+        normals (F, 3) and offsets (F,) [m] (``n . x <= offset`` inside), triangles (T, 3)."""
         for path in self.files:
             if not os.path.isfile(path):
                 raise InputError(self.field, f"mesh file not found: {path}")
@@ -379,6 +387,9 @@ class Meshes(_CoalConvexSet):
             radii.append(float(np.linalg.norm(pts - c, axis=1).max()))
             # coal keeps facet planes as n . x + offset = 0 with n outward.
             planes.append((np.asarray(hull.normals(), float), -np.asarray(hull.offsets(), float)))
+            tris = np.array([[hull.polygons(i)[k] for k in range(3)]
+                             for i in range(hull.num_polygons)], dtype=np.int64).reshape(-1, 3)
+            self.hulls.append((pts, *planes[-1], tris))
         self._shapes = shapes
         self._R, self._t = self.rotations, self.positions
         self._tf = [coal.Transform3s(r, t) for r, t in zip(self._R, self._t, strict=True)]
@@ -414,10 +425,12 @@ class Capsules(ObstacleSet):
         b = _points(ends, a.shape[0], "obstacles.end")
         r = array(radii, "obstacles.radius", "m", finite=False)
         if r.shape not in ((), (1,), (a.shape[0],)):
-            raise InputError("obstacles.radius", f"must be one number or {a.shape[0]} [m]")
+            raise InputError("obstacles.radius", f"must be {one_or_n(a.shape[0])} [m], "
+                             f"got shape {r.shape}")
         r = np.broadcast_to(r, (a.shape[0],)).copy()
-        if not np.all(np.isfinite(r)) or np.any(r < 0):
-            raise InputError("obstacles.radius", "must be finite and >= 0 [m]")
+        bad = r[~(np.isfinite(r) & (r >= 0))]
+        if bad.size:
+            raise InputError("obstacles.radius", f"must be finite and >= 0 [m], got {bad[0]:g}")
         self.starts, self.ends, self.radii = a, b, r
         self.count = a.shape[0]
 
@@ -513,7 +526,8 @@ class HalfSpaces(ObstacleSet):
         else:
             d = array(offsets, "obstacles.offset", "m", finite=False)
             if d.shape not in ((), (1,), (m,)):
-                raise InputError("obstacles.offset", f"must be one number or {m} [m]")
+                raise InputError("obstacles.offset", f"must be {one_or_n(m)} [m], "
+                                 f"got shape {d.shape}")
             d = np.broadcast_to(d, (m,)).copy()
             if not np.all(np.isfinite(d)):
                 raise InputError("obstacles.offset", "must be finite numbers [m]")
