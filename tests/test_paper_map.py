@@ -31,7 +31,7 @@ from newtonapf.reproduce.gridmap import (
     within,
 )
 from newtonapf.reproduce.mapplots import QUANTITIES
-from newtonapf.reproduce.papermap import MAP, map_markdown
+from newtonapf.reproduce.papermap import MAP, findings, map_markdown
 from newtonapf.reproduce.tables import CLOSEST, PAPER_TABLE4
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -57,6 +57,11 @@ def test_the_published_map_is_the_report_of_its_rows(rows: list[dict]) -> None:
     assert plots == [q.file for q in QUANTITIES]
     assert all((FOLDER / p).is_file() for p in plots)
     assert map_markdown(points(rows), plots) == text
+
+
+def test_the_docs_quote_the_maps_findings(rows: list[dict]) -> None:
+    text = (ROOT / "docs" / "reproduction.md").read_text()
+    assert "\n".join(findings(points(rows))) in text
 
 
 def test_reproduce_runs_the_maps_nearest_point(rows: list[dict]) -> None:

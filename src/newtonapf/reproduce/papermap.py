@@ -136,6 +136,38 @@ def _spread(pts: Sequence[Point], label: str) -> list[str]:
     return lines
 
 
+def findings(pts: Sequence[Point]) -> list[str]:
+    """The map's result in a few lines: the nearest point, how far it is, the target.
+
+    ``map.md`` and docs/reproduction.md both quote these lines (a test holds the docs
+    to them).
+    """
+    best = closest(pts)
+    met = [p for p in pts if meets_target(p)]
+    lines = [
+        f"Nearest (score {best.score:.2f}): {setting_text(best)}.",
+        "",
+        f"- {_far(best)}.",
+        f"- Test 1: Newton's last link keeps {_mm(best.clearance['newton'])} mm, gradient "
+        f"descent's {_mm(best.clearance['gd'])} mm (paper: {_mm(PAPER_TABLE2['newton'])} "
+        f"and {_mm(PAPER_TABLE2['gd'])}).",
+    ]
+    if met:
+        lines.append(f"- {len(met)} of {len(pts)} grid points meet the target.")
+    else:
+        within_each = {m: sum(1 for p in pts if within(p.iterations[m], v))
+                       for m, v in PAPER_TABLE4.items()}
+        all_three = sum(1 for p in pts
+                        if all(within(p.iterations[m], v) for m, v in PAPER_TABLE4.items()))
+        lines.append(
+            f"- **No grid point meets the target.** Of the {len(pts)} points, those with the "
+            "count within 25 %: "
+            + ", ".join(f"{_NAMES[m]} {n}" for m, n in within_each.items())
+            + f"; all three at once: {all_three}."
+        )
+    return lines
+
+
 def map_markdown(pts: Sequence[Point], plots: Sequence[str] = ()) -> str:
     """``map.md``: the sweep, the criterion, the nearest points, the target, the spread.
 
@@ -149,7 +181,6 @@ def map_markdown(pts: Sequence[Point], plots: Sequence[str] = ()) -> str:
     ks, rs, ss = axes(pts)
     best = closest(pts)
     order = ranked(pts)
-    met = [p for p in pts if meets_target(p)]
     default = default_point(pts)
     fmt = ", ".join
     lines = [
@@ -195,25 +226,8 @@ def map_markdown(pts: Sequence[Point], plots: Sequence[str] = ()) -> str:
         "",
         "## Nearest point and target",
         "",
-        f"Nearest (score {best.score:.2f}): {setting_text(best)}.",
-        "",
-        f"- {_far(best)}.",
-        f"- Test 1: Newton's last link keeps {_mm(best.clearance['newton'])} mm, gradient "
-        f"descent's {_mm(best.clearance['gd'])} mm (paper: {_mm(PAPER_TABLE2['newton'])} "
-        f"and {_mm(PAPER_TABLE2['gd'])}).",
+        *findings(pts),
     ]
-    if met:
-        lines.append(f"- {len(met)} of {len(pts)} grid points meet the target.")
-    else:
-        within_each = {m: sum(1 for p in pts if within(p.iterations[m], v))
-                       for m, v in PAPER_TABLE4.items()}
-        all_three = sum(1 for p in pts
-                        if all(within(p.iterations[m], v) for m, v in PAPER_TABLE4.items()))
-        lines.append(
-            "- **No grid point meets the target.** Points with the count within 25 %: "
-            + ", ".join(f"{_NAMES[m]} {n}" for m, n in within_each.items())
-            + f"; all three at once: {all_three}."
-        )
     near = neighbours(pts, best)
     lines += [
         "",
