@@ -8,6 +8,7 @@ rows, and ``reproduce``'s runs at that setting are held to the rows of that poin
 
 from __future__ import annotations
 
+import json
 import math
 import re
 from pathlib import Path
@@ -51,7 +52,14 @@ def near() -> dict:
 def test_the_published_map_is_the_report_of_its_rows(rows: list[dict]) -> None:
     suite = load_suite(ROOT / "suites" / "paper_table4.toml")
     assert [r["id"] for r in rows] == [str(r) for r in suite.runs()]
-    assert [r["scene.file"] for r in rows[:: len(suite.grid_points())]] == list(ROWS)
+    # Every row ran with the suite's overrides as the file says them now: a grid value
+    # or the variant changed since the sweep fails here.
+    assert [json.loads(r["overrides"]) for r in rows] == [suite.overrides(r)
+                                                          for r in suite.runs()]
+    assert json.loads((FOLDER / "suite.json").read_text())["fingerprint"] == suite.fingerprint()
+    files = [r["scene.file"] for r in rows[:: len(suite.grid_points())]]
+    assert files == list(suite.params["files"])
+    assert sorted(files) == sorted(ROWS)
     text = (FOLDER / MAP).read_text()
     plots = re.findall(r"\]\(([^)]+\.png)\)", text)
     assert plots == [q.file for q in QUANTITIES]

@@ -36,9 +36,9 @@ ALPHA_GRID = tuple(float(a) for a in np.round(0.0025 * 2.0 ** (np.arange(13) / 2
 sqrt(2) apart."""
 
 CLOSEST: dict[str, float] = {
-    "bench.alpha_scale": 1.0,
+    "bench.alpha_scale": 1.414214,
     "field.k_rep": 0.0025,
-    "field.rho1": 0.13,
+    "field.rho1": 0.135,
     "solver.stall_window": 60000,
 }
 """The grid point of the paper map (``docs/bench/paper_table4/map.md``) that its criterion

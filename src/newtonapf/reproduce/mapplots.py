@@ -141,7 +141,7 @@ def heatmap(pts: Sequence[Point], q: Quantity, chosen: Point, path: Path) -> Pat
                 ss.index(p.setting.alpha_scale)): p for p in pts}
     cols = min(len(ss), 4)
     rows = math.ceil(len(ss) / cols)
-    fig = figure(0.6 + cols * (0.5 + 0.42 * len(rs)), 0.9 + rows * (0.6 + 0.3 * len(ks)), DPI)
+    fig = figure(1.2 + cols * (0.9 + 0.42 * len(rs)), 1.1 + rows * (0.8 + 0.3 * len(ks)), DPI)
     panels = fig.subplots(rows, cols, squeeze=False)
     image = None
     for n, ax in enumerate(panels.flat):
@@ -168,7 +168,7 @@ def heatmap(pts: Sequence[Point], q: Quantity, chosen: Point, path: Path) -> Pat
                     ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, lw=1.6,
                                            ec="black"))
         alpha = next((p.alpha["newton"] for p in pts if p.setting.alpha_scale == ss[n]), 0.0)
-        ax.set_title(f"alpha scale {ss[n]:g} (Newton's alpha {alpha:.4g} rad)")
+        ax.set_title(f"alpha scale {ss[n]:.4g}\nNewton's alpha {alpha:.4g} rad", fontsize=8)
         ax.set_xticks(np.arange(len(rs)), [f"{v:g}" for v in rs], rotation=90)
         ax.set_yticks(np.arange(len(ks)), [f"{v:g}" for v in ks])
         ax.set_xlabel("rho1 [m]")
