@@ -29,6 +29,7 @@ import numpy as np
 from newtonapf import __version__
 from newtonapf.errors import NewtonAPFError
 from newtonapf.interrupts import is_interrupt
+from newtonapf.planning.choices import FALLBACKS
 from newtonapf.problem import Problem
 from newtonapf.progress import TerminalProgress, wants_progress
 from newtonapf.scene import load_scene
@@ -86,6 +87,9 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--step", choices=POLICIES, help="override solver.step")
     plan.add_argument("--max-iterations", type=int, metavar="N",
                       help="override solver.max_iterations")
+    plan.add_argument("--fallback", choices=FALLBACKS,
+                      help="override solver.fallback: plan globally with OMPL when the "
+                           "field stalls ('ompl', needs newtonapf[planning])")
     plan.add_argument("--out", type=Path, metavar="TRAJ.csv",
                       help="write the joint trajectory as CSV")
     plan.add_argument("--json", type=Path, metavar="SUMMARY.json",
@@ -105,6 +109,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--hold", action="store_true", default=None,
                      help="keep running after the goal, holding it (control.hold)")
     sim.add_argument("--method", choices=METHODS, help="override solver.method")
+    sim.add_argument("--fallback", choices=FALLBACKS,
+                     help="override solver.fallback (the controller's global fallback)")
     sim.add_argument("--out", type=Path, metavar="TRAJ.csv",
                      help="write t,q1..qN, one row per tick, as CSV")
     sim.add_argument("--json", type=Path, metavar="SUMMARY.json",
@@ -306,6 +312,12 @@ def _print_summary(name: str, summary: dict[str, Any]) -> None:
     if summary.get("joint_limit_margin") is not None:
         print(f"  joint margin    {fmt(summary['joint_limit_margin'], 'rad')}")
     print(f"  time/iteration  {fmt(summary['seconds_per_iteration'], 'ms', 1e3)}")
+    if summary.get("fallback_used"):
+        p = summary["parameters"]
+        found = summary.get("global_path_length")
+        path = f"a {found:.4g} rad path" if found is not None else "no path"
+        print(f"  global fallback {p['global_planner']}: {path} in "
+              f"{fmt(summary['global_planning_time'], 's')}")
 
 
 def _duration(seconds: float) -> str:
@@ -338,6 +350,8 @@ def cmd_plan(args: argparse.Namespace, signals: _Signals) -> int:
     overrides = {}
     if args.max_iterations is not None:
         overrides["max_iterations"] = args.max_iterations
+    if args.fallback is not None:
+        overrides["fallback"] = args.fallback
     scene = scene.with_overrides(method=args.method, step=args.step, **overrides)
     problem, settings = scene.problem, scene.settings
     problem.check_start(scene.q0)
@@ -399,6 +413,8 @@ def cmd_simulate(args: argparse.Namespace, signals: _Signals) -> int:
         if v is not None and not (np.isfinite(v) and v > 0):
             raise CommandError(f"{flag}: must be a finite number > 0, got {v}")
     scene = load_scene(args.scene)
+    if args.fallback is not None:
+        scene = scene.with_overrides(fallback=args.fallback)
     control = scene.control
     rate = args.rate or control.rate
     duration = args.duration or control.duration

@@ -174,7 +174,9 @@ def stall_cause(result: PlanResult, problem: Problem) -> tuple[str | None, int |
     Returns:
         (cause, the blocking obstacle's index or None).
     """
-    if result.reason not in STALLED:
+    # A run whose fallback found no path keeps the local run's rows: why it stalled.
+    reason = result.local_reason if result.reason == "no_path_found" else result.reason
+    if reason not in STALLED:
         return None, None
     # The lowest point reached: the last iterate of a monotone (safeguarded) run, and
     # the iterate nearest the minimum for a fixed step that circles it.
@@ -306,15 +308,22 @@ def summarize(result: PlanResult, problem: Problem, settings: SolverSettings) ->
           to its nearer hard limit; None without limits.
         - ``stall_cause``: ``local_minimum`` | ``obstacle`` | ``joint_limit`` |
           ``self_collision`` | ``step`` when the run stalled (``stagnation`` or
-          ``blocked``), else
+          ``blocked``, or ``no_path_found`` after a local run that stalled), else
           None; ``stall_obstacle``: ``"obstacles[k]"`` for ``obstacle``, else None.
+        - ``fallback_used``: the local run stalled and the global fallback ran
+          (``solver.fallback = "ompl"``); ``global_planning_time`` [s]: its wall time,
+          None when it did not run; ``global_path_length`` [rad]: the joint-space
+          length of its path, None without one.
+        - ``path_length`` [rad]: joint-space length of the recorded rows,
+          ``sum |q_{t+1} - q_t|``.
         - ``safety_cuts``: step halvings forced by the continuous collision check.
         - ``joint1_sign_flips``: reversals of joint 1's motion, an oscillation count.
         - ``seconds_per_iteration`` [s].
         - ``parameters``: method, step, alpha [rad], max_step [rad], tolerance [m],
           k_att [J/m^2], k_rep [J m], rho0 [m], rho1 [m], repulsion, hessian, damping,
           and with an orientation goal k_ori [J/rad^2] and orientation_tolerance [rad]
-          (None without). The gains, which defaults compute from other parameters
+          (None without); fallback, seed, and with a fallback global_planner and
+          global_time [s] (None without). The gains, which defaults compute from other parameters
           (``default_k_rep``), are written to 12 significant digits.
     """
     closest, closest_last = closest_approach(result, problem)
@@ -349,6 +358,10 @@ def summarize(result: PlanResult, problem: Problem, settings: SolverSettings) ->
         "settle_iterations": None if settle < 0 else int(settle),
         "joint1_sign_flips": sign_flips(result.q[:, 0]),
         "seconds_per_iteration": finite_or_none(result.seconds_per_iteration),
+        "fallback_used": bool(result.fallback_used),
+        "global_planning_time": result.global_planning_time,
+        "global_path_length": result.global_path_length,
+        "path_length": float(np.linalg.norm(np.diff(result.q, axis=0), axis=1).sum()),
         "parameters": {
             "method": settings.method,
             "step": settings.step,
@@ -366,6 +379,10 @@ def summarize(result: PlanResult, problem: Problem, settings: SolverSettings) ->
             "orientation_tolerance": (
                 settings.orientation_tolerance if orientation is not None else None
             ),
+            "fallback": settings.fallback,
+            "global_planner": settings.global_planner if settings.fallback != "none" else None,
+            "global_time": settings.global_time if settings.fallback != "none" else None,
+            "seed": settings.seed,
         },
     }
 

@@ -21,8 +21,10 @@ from newtonapf.scene.schema import TOP_KEYS
 RUN_PREFIX = "bench"
 """First segment of the keys that set the run, not the scene."""
 
-MODES = ("plan", "control")
-"""``bench.mode``: solve offline with the planner, or run the controller in simulated time."""
+MODES = ("plan", "control", "ompl")
+"""``bench.mode``: solve offline with the planner, run the controller in simulated time,
+or plan with OMPL alone (the global fallback's planner from the start, with OMPL's
+simplifier and no field: the fallback's peer, see ``docs/planning.md``)."""
 
 RUN_KEYS = {"bench.mode": MODES}
 """The ``bench.`` keys and their valid values."""

@@ -448,6 +448,9 @@ def summary_markdown(
         *_reason_lines(groups),
         "",
     ]
+    from newtonapf.bench.fallback_report import fallback_lines  # it imports this module
+
+    lines += fallback_lines(rows)
     if plots:
         lines += ["## Plots", ""]
         for plot in plots:

@@ -85,14 +85,32 @@ def _deadline(timeout: float) -> Callable[[Any], None]:
 
 
 def _plan(scene: Any, check: Callable[[Any], None]) -> dict[str, Any]:
-    from newtonapf.bench.open_loop import play
     from newtonapf.solver.run import solve
-    from newtonapf.summary import finite_or_none, summarize
 
     t0 = time.perf_counter()
     result = solve(scene.problem, scene.q0, scene.settings, progress=check)
     seconds = time.perf_counter() - t0
     check()
+    return _plan_summary(scene, result, seconds)
+
+
+def _ompl(scene: Any, check: Callable[[Any], None]) -> dict[str, Any]:
+    """OMPL alone from the start: the same validity checks and budget, no field."""
+    from newtonapf.planning.choices import require_ompl
+    from newtonapf.planning.fallback import plan_globally
+
+    require_ompl("bench.mode")
+    t0 = time.perf_counter()
+    result = plan_globally(scene.problem, scene.q0, scene.settings, smooth=False, finish=False)
+    seconds = time.perf_counter() - t0
+    check()
+    return _plan_summary(scene, result, seconds)
+
+
+def _plan_summary(scene: Any, result: Any, seconds: float) -> dict[str, Any]:
+    from newtonapf.bench.open_loop import play
+    from newtonapf.summary import finite_or_none, summarize
+
     s = summarize(result, scene.problem, scene.settings)
     s["solve_seconds"] = seconds
     clearance = s["min_clearance"]
@@ -152,7 +170,7 @@ def run(spec: RunSpec) -> dict[str, Any]:
             except InputError as e:
                 row.update(status="refused", reason="refused", error=str(e))
                 return row
-            summary = _plan(scene, check) if mode == "plan" else _control(scene, check)
+            summary = {"plan": _plan, "ompl": _ompl}.get(mode, _control)(scene, check)
     except RunTimeoutError as e:
         row.update(status="timeout", reason="timeout", error=str(e))
     except Exception as e:  # noqa: BLE001 - a run that raises is a failed row, not a crash

@@ -31,6 +31,7 @@ from typing import Any
 from newtonapf.defaults import K_ATT
 from newtonapf.errors import InputError, UnknownNameError
 from newtonapf.fields.barrier import PROFILES, check_band
+from newtonapf.planning.choices import FALLBACKS, PLANNERS
 from newtonapf.solver.newton import Damping
 from newtonapf.solver.policies import METHODS, POLICIES
 from newtonapf.solver.run import SolverSettings
@@ -40,7 +41,9 @@ HESSIANS = ("paper", "full")
 # SolverSettings fields that are not [solver] keys: damping is the [solver.damping] table,
 # tolerance is goal.tolerance.
 _NOT_SOLVER_KEYS = ("damping", "tolerance")
-_CHOICES = {"method": METHODS, "step": POLICIES}
+_CHOICES = {
+    "method": METHODS, "step": POLICIES, "fallback": FALLBACKS, "global_planner": PLANNERS,
+}
 
 # Defaults of the [field] tables other than gains: (rho0, rho1). Gains default to
 # newtonapf.defaults.default_k_rep, filled in by the builder.

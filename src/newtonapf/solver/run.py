@@ -10,6 +10,7 @@ import numpy as np
 
 from newtonapf.errors import InputError, UnknownNameError
 from newtonapf.interrupts import is_interrupt
+from newtonapf.planning.choices import FALLBACKS, PLANNERS, require_ompl
 from newtonapf.problem import Evaluation, Problem
 from newtonapf.solver.directions import METHODS, make_direction
 from newtonapf.solver.newton import Damping
@@ -43,6 +44,15 @@ class SolverSettings:
             seen has dropped by less than ``stall_tol`` relative: the run is at a local
             minimum (or an unreachable goal) or creeping towards one.
         stall_tol: See ``stall_window``.
+        fallback: ``none`` | ``ompl``: when the run stalls (``stagnation`` or
+            ``blocked``) or reaches ``max_iterations``, plan a path in configuration
+            space with OMPL instead (see :mod:`newtonapf.planning`).
+        global_planner: The fallback's OMPL planner: ``rrtconnect`` | ``bitstar`` |
+            ``aorrtc`` | ``prm``.
+        global_time: The fallback's wall-time budget, goal configurations and planning
+            together [s].
+        seed: Seed of the fallback's random numbers (OMPL's and the goal
+            configurations' starts): the same seed plans the same path.
     """
 
     method: str = "newton"
@@ -59,6 +69,10 @@ class SolverSettings:
     min_step: float = 1e-12
     stall_window: int = 200
     stall_tol: float = 1e-6
+    fallback: str = "none"
+    global_planner: str = "rrtconnect"
+    global_time: float = 10.0
+    seed: int = 0
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -66,7 +80,7 @@ class SolverSettings:
         if self.step not in POLICIES:
             raise UnknownNameError("solver.step", self.step, POLICIES)
         for key in ("alpha", "max_step", "tolerance", "orientation_tolerance", "settle_step",
-                    "min_step", "stall_tol"):
+                    "min_step", "stall_tol", "global_time"):
             v = getattr(self, key)
             if isinstance(v, bool) or not (
                 isinstance(v, (int, float)) and np.isfinite(v) and v > 0
@@ -86,6 +100,14 @@ class SolverSettings:
             v = getattr(self, key)
             if isinstance(v, bool) or not (isinstance(v, int) and v >= 1):
                 raise InputError(f"solver.{key}", f"must be an integer >= 1, got {v}")
+        if isinstance(self.seed, bool) or not (isinstance(self.seed, int) and self.seed >= 0):
+            raise InputError("solver.seed", f"must be an integer >= 0, got {self.seed}")
+        if self.fallback not in FALLBACKS:
+            raise UnknownNameError("solver.fallback", self.fallback, FALLBACKS)
+        if self.global_planner not in PLANNERS:
+            raise UnknownNameError("solver.global_planner", self.global_planner, PLANNERS)
+        if self.fallback == "ompl":
+            require_ompl("solver.fallback")
 
 
 def default_damping(step: str) -> Damping:
@@ -108,7 +130,8 @@ class PlanResult:
     Attributes:
         converged: The end effector reached the goal tolerance.
         reason: ``goal`` | ``settled`` | ``stagnation`` | ``blocked`` | ``max_iterations``
-            | ``interrupted`` (KeyboardInterrupt) | ``numerical_error``.
+            | ``interrupted`` (KeyboardInterrupt) | ``numerical_error`` | ``no_path_found``
+            (the global fallback found no path within its budget).
         iterations: Steps taken.
         q: (T + 1, nq) configurations [rad].
         p_ee: (T + 1, d) end-effector positions [m].
@@ -125,6 +148,14 @@ class PlanResult:
         safety_cuts: Step halvings forced by the continuous collision check.
         goal_iteration: First iteration within the tolerance, or -1.
         seconds_per_iteration: Mean wall time of one loop iteration, start-up excluded [s].
+        goal: (d,) the goal position [m].
+        fallback_used: The local run stalled and the global fallback ran: the rows are
+            then its path (see :mod:`newtonapf.planning.fallback`), or the local run's
+            when it found none (``no_path_found``).
+        global_planning_time: Wall time of the fallback [s]; None when it did not run.
+        global_path_length: Joint-space length of the fallback's path, start to goal
+            configuration [rad]; None without one.
+        local_reason: The local run's own stop reason when the fallback ran, else None.
     """
 
     converged: bool
@@ -145,6 +176,10 @@ class PlanResult:
     goal_iteration: int
     seconds_per_iteration: float
     goal: np.ndarray
+    fallback_used: bool = False
+    global_planning_time: float | None = None
+    global_path_length: float | None = None
+    local_reason: str | None = None
 
     @property
     def final_error(self) -> float:
@@ -184,6 +219,9 @@ Progress = Callable[[ProgressReport], None]
 
 PROGRESS_PERIOD = 0.1
 """Seconds of wall time between two progress reports."""
+
+FALLBACK_REASONS = ("stagnation", "blocked", "max_iterations")
+"""Stop reasons of a local run short of the goal that start the global fallback."""
 
 
 def make_policy(settings: SolverSettings) -> StepPolicy:
@@ -242,6 +280,10 @@ def solve(
         settings: Solver settings; defaults when None.
         progress: Optional callback, given a :class:`ProgressReport` after the first
             iteration, then at most every :data:`PROGRESS_PERIOD` seconds, and at the end.
+
+    With ``settings.fallback = "ompl"``, a run that stalls or reaches the iteration
+    limit hands over to the global fallback (:func:`newtonapf.planning.fallback.fall_back`),
+    whose path replaces the recorded iterates.
 
     Returns:
         The recorded run. It never contains a NaN and never a configuration inside a
@@ -315,7 +357,7 @@ def solve(
         reason = "numerical_error"
     elapsed = time.perf_counter() - start
     report(time.perf_counter())
-    return PlanResult(
+    result = PlanResult(
         converged=goal_iteration >= 0 and reached,
         reason=reason,
         iterations=len(rec) - 1,
@@ -325,3 +367,8 @@ def solve(
         seconds_per_iteration=elapsed / (len(rec) - 1) if len(rec) > 1 else 0.0,
         goal=np.array(problem.attraction.goal),
     )
+    if s.fallback != "none" and reason in FALLBACK_REASONS and not result.converged:
+        from newtonapf.planning.fallback import fall_back
+
+        return fall_back(problem, result, s)
+    return result
