@@ -139,7 +139,7 @@ class QueryResult:
             when it found no exact solution.
         simplified: (K', nq) the same after OMPL's simplifier; None without a path.
         checks: Motion checks made (the planner's and the simplifier's).
-        planner: OMPL's own name of the planner that ran (``RRTConnect``, ``BITstar``,
+        planner: OMPL's own name of the planner that ran (``RRTConnect``, ``kBITstar``,
             ``AORRTC``, ``PRM``).
     """
 
