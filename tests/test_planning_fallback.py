@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -198,3 +200,39 @@ def test_a_provably_unreachable_goal_stays_exit_2(tmp_path: Path, capsys) -> Non
     path = write_scene(tmp_path / "far.toml", d)
     assert main(["plan", str(path), "--fallback", "ompl"]) == 2
     assert_one_line_error(capsys.readouterr().err, "goal.position", "out of reach")
+
+
+def ringed_goal() -> dict:
+    """The goal inside a closed ring of points: the loader cannot prove it unreachable,
+    the fallback finds no goal configuration, and plans until its budget."""
+    d = json.loads(json.dumps(U_TRAP))
+    d["goal"]["position"] = [0.8, 0.6]
+    angles = np.linspace(0.0, 2 * np.pi, 21)[:-1]  # 0.047 m apart on a 0.15 m circle
+    d["obstacles"] = [{"type": "circle", "center": [0.8 + 0.15 * float(np.cos(a)),
+                                                     0.6 + 0.15 * float(np.sin(a))]}
+                      for a in angles]
+    return d
+
+
+def test_ctrl_c_during_the_fallback_ends_the_run_interrupted(tmp_path: Path) -> None:
+    path = write_scene(tmp_path / "ring.toml", ringed_goal())
+    summ = tmp_path / "s.json"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "newtonapf.cli", "plan", str(path), "--json", str(summ),
+         "--progress"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+    )
+    try:
+        assert proc.stderr is not None
+        proc.stderr.readline()  # the local run's first progress line: it is solving
+        time.sleep(8.0)  # it stalls in about a second; then the fallback plans for 60 s
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, out + err
+    assert "Traceback" not in err and "leaked" not in err
+    doc = json.loads(summ.read_text())
+    assert doc["reason"] == "interrupted" and doc["fallback_used"] is True
