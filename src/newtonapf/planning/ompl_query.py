@@ -88,20 +88,19 @@ edge runs out of queries and is refused.
 """
 
 
+_PLANNERS = {
+    "rrtconnect": ("RRTConnect", True), "aorrtc": ("AORRTC", True),
+    "bitstar": ("BITstar", False), "prm": ("PRM", False),
+}
+"""``solver.global_planner`` -> (OMPL's class in ``ompl.geometric``, takes :data:`RANGE`)."""
+
+
 def _planner(og: Any, si: Any, name: str) -> Any:
-    if name == "rrtconnect":
-        p = og.RRTConnect(si)
-        p.setRange(RANGE)
-        return p
-    if name == "bitstar":
-        return og.BITstar(si)
-    if name == "aorrtc":
-        p = og.AORRTC(si)
-        p.setRange(RANGE)
-        return p
-    if name == "prm":
-        return og.PRM(si)
-    raise ValueError(f"unknown planner {name!r}")  # SolverSettings checked it
+    cls, ranged = _PLANNERS[name]  # SolverSettings checked the name
+    planner = getattr(og, cls)(si)
+    if ranged:
+        planner.setRange(RANGE)
+    return planner
 
 
 def _solve_prm(
