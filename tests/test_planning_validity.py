@@ -71,3 +71,23 @@ def test_first_unsafe_segment_names_the_segment_that_crosses() -> None:
     # [-0.4, 0.5] -> [0.5, 0.5]: the arm, bent 0.5 rad, sweeps over the point.
     assert first_unsafe_segment(problem, path) == 2
     assert first_unsafe_segment(problem, np.array([[0.02, 0.0], [0.5, 0.0]])) == -1
+
+
+def test_the_budget_is_cpu_time_of_the_planning_thread() -> None:
+    import threading
+    import time
+
+    from newtonapf.planning.budget import Budget
+
+    budget = Budget(0.05)
+    time.sleep(0.2)  # waiting (for the GIL, for a busy machine) costs it nothing
+    assert not budget.spent() and budget.remaining() > 0.0
+    spent: list[bool] = []
+    other = threading.Thread(target=lambda: spent.append(Budget(0.05).spent()))
+    other.start()
+    other.join()
+    end = time.monotonic() + 30.0
+    x = 0
+    while not budget.spent() and time.monotonic() < end:  # computing does
+        x += 1
+    assert budget.spent() and spent == [False]

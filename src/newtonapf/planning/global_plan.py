@@ -14,8 +14,9 @@ needs. Round k wants ``GOALS_FIRST * 2^k`` goal configurations (at most
 :data:`GOALS_MAX`) and gives the planner ``CHECKS_FIRST * 2^k`` motion checks, with a
 fresh planner seeded from ``solver.seed`` and k. Counting checks instead of seconds
 keeps a round's outcome independent of the machine's speed: with the same seed, the
-same inputs give the same path, unless the wall-time budget ``solver.global_time``
-(over all rounds) runs out first.
+same inputs give the same path, unless the budget ``solver.global_time`` (over all
+rounds, CPU seconds of the planning thread: :mod:`newtonapf.planning.budget`) runs out
+first.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from newtonapf.planning.budget import Budget
 from newtonapf.planning.goals import GoalSampler
 from newtonapf.planning.ompl_query import query
 from newtonapf.planning.path import first_unsafe_segment, path_length
@@ -189,7 +191,7 @@ def plan_path(
         The plan; its path starts at the route's first row.
     """
     t0 = time.perf_counter()
-    deadline = time.monotonic() + settings.global_time
+    budget = Budget(settings.global_time)
     route = np.array(start, dtype=float).reshape(-1, problem.nq)
     q_start = route[0]
     checker = ConfigurationChecker(problem)
@@ -203,7 +205,7 @@ def plan_path(
         return stop is not None and bool(stop())
 
     def ended() -> bool:
-        return cancelled() or time.monotonic() > deadline
+        return cancelled() or budget.spent()
 
     ran: list[str] = []
 
@@ -218,7 +220,7 @@ def plan_path(
     if not checker.is_valid(q_start):
         return done("no_path_found", 0)
     rounds = 0
-    while time.monotonic() < deadline:
+    while not budget.spent():
         if cancelled():
             return done("cancelled", rounds)
         want = min(GOALS_FIRST * 2**rounds, GOALS_MAX)
@@ -233,7 +235,7 @@ def plan_path(
         order = sorted(goals.goals, key=lambda g: float(np.linalg.norm(g - route[-1])))
         found = query(
             checker, lower, upper, [route[i] for i in starts], order,
-            settings.global_planner, settings.seed * 1024 + rounds, deadline,
+            settings.global_planner, settings.seed * 1024 + rounds, budget,
             CHECKS_FIRST * 2 ** (rounds - 1), stop, simplify=True,
         )
         ran.append(found.planner)

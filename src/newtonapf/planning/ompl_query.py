@@ -18,13 +18,13 @@ its own, so its result also depends on timing.
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from newtonapf.planning.budget import Budget
 from newtonapf.planning.validity import ConfigurationChecker
 
 OMPL_LOCK = threading.RLock()
@@ -105,16 +105,16 @@ def _planner(og: Any, si: Any, name: str) -> Any:
 
 def _solve_prm(
     ob: Any, si: Any, pdef: Any, plan: Any, goals: Sequence[np.ndarray],
-    over: Callable[[], bool], deadline: float,
+    over: Callable[[], bool], budget: Budget,
 ) -> None:
     """PRM's query, one goal configuration at a time, on a growing roadmap.
 
     PRM checks for a solution on a thread of its own, which evaluates the termination
     condition and connects any goal state not yet in the roadmap: with Python
     callbacks, that thread would wait for the GIL that ``solve`` holds. So each call
-    gets OMPL's own timed condition (a short slice) and exactly one goal state, which
-    ``solve`` connects on this thread; the roadmap is kept from slice to slice, and the
-    goals take turns.
+    gets OMPL's own timed condition (a short slice of wall time) and exactly one goal
+    state, which ``solve`` connects on this thread; the roadmap is kept from slice to
+    slice, and the goals take turns.
     """
     nq = si.getStateDimension()
     k = 0
@@ -126,7 +126,7 @@ def _solve_prm(
         goal.setState(st)
         pdef.setGoal(goal)
         k += 1
-        plan.solve(max(min(PRM_SLICE, deadline - time.monotonic()), 1e-3))
+        plan.solve(max(min(PRM_SLICE, budget.remaining()), 1e-3))
 
 
 @dataclass(frozen=True)
@@ -190,7 +190,7 @@ def query(
     goals: Sequence[np.ndarray],
     planner: str,
     seed: int,
-    deadline: float,
+    budget: Budget,
     max_checks: int | None = None,
     stop: Callable[[], bool] | None = None,
     simplify: bool = True,
@@ -209,7 +209,7 @@ def query(
             optimal ones stop at their first solution (the cost threshold is infinite):
             the path is shortened afterwards, and the budget stays a limit.
         seed: ``solver.seed``.
-        deadline: ``time.monotonic()`` past which planning and simplifying stop.
+        budget: The CPU time left for planning and simplifying.
         max_checks: Motion checks after which the planner gives up (a limit that does
             not depend on the machine's speed); None for none. The simplifier has no
             such limit.
@@ -226,7 +226,7 @@ def query(
     first = checker.motions
 
     def ended() -> bool:
-        if cb.error is not None or time.monotonic() > deadline:
+        if cb.error is not None or budget.spent():
             return True
         return stop is not None and bool(stop())
 
@@ -281,7 +281,7 @@ def query(
             plan.setProblemDefinition(pdef)
             plan.setup()
             if planner == "prm":
-                _solve_prm(ob, si, pdef, plan, goals, over, deadline)
+                _solve_prm(ob, si, pdef, plan, goals, over, budget)
             else:
                 plan.solve(ob.PlannerTerminationCondition(over))
             if cb.error is not None:

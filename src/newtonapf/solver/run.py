@@ -49,8 +49,8 @@ class SolverSettings:
             space with OMPL instead (see :mod:`newtonapf.planning`).
         global_planner: The fallback's OMPL planner: ``rrtconnect`` | ``bitstar`` |
             ``aorrtc`` | ``prm``.
-        global_time: The fallback's wall-time budget, goal configurations and planning
-            together [s].
+        global_time: The fallback's budget, goal configurations and planning together:
+            CPU time of the thread that plans [s] (see :mod:`newtonapf.planning.budget`).
         seed: Seed of the fallback's random numbers (OMPL's and the goal
             configurations' starts): the same seed plans the same path.
     """
