@@ -27,7 +27,7 @@ from newtonapf.solver import SolverSettings, solve
 from newtonapf.solver.safety import step_is_safe
 from test_kernels_planar import rebuild
 
-PROFILES = ("paper", "paper_c1", "khatib")
+PROFILES = ("paper", "paper_c1", "khatib", "paper_c2")
 
 
 @pytest.fixture(scope="module")
@@ -189,7 +189,8 @@ def test_spatial_runs_are_identical_on_both_paths(name, step, robots, monkeypatc
     # 20 iterations: the chain's run stalls at a stationary point at about 25, where
     # steps of 1e-8 rad are accepted or not on differences of rounding in u.
     s = SolverSettings(step=step, max_iterations=20)
-    rf, rr = solve(fast, q0, s), solve(ref, q0, s)
+    # The drawn goal may be out of the chain's reach: the paths are compared all the same.
+    rf, rr = solve(fast, q0, s, check_goal=False), solve(ref, q0, s, check_goal=False)
     assert (rf.iterations, rf.reason, rf.safety_cuts) == (rr.iterations, rr.reason,
                                                           rr.safety_cuts)
     assert_close(rf.q, rr.q, 1e-9, 1e-12, "iterates")
@@ -240,7 +241,7 @@ def test_unsupported_spatial_problems_fall_back(robots):
     box = Boxes([[2.0, 2.0, 2.0]], [[0.1, 0.1, 0.1]])
     boxed = Problem(robot, World(robot, [*p.world.obstacles, box]), p.attraction,
                     p.fields[1:], p.rho0, p.self_rho0)
-    assert boxed._kernel is None
+    assert boxed._kernel is not None  # boxes are compiled now (tests/test_kernels_convex.py)
     full = Problem(robot, p.world, p.attraction, p.fields[1:], p.rho0, p.self_rho0,
                    full_hessian=True, goal_fields=(OrientationAttraction(np.eye(3)),))
     assert full._kernel is None
@@ -269,7 +270,8 @@ def test_orientation_goal_on_both_paths(robots, monkeypatch):
             assert fast.goal_error(fast.evaluate(q).state) == pytest.approx(
                 ref.goal_error(ref.evaluate(q).state), rel=1e-12, abs=1e-14)
     s = SolverSettings(max_iterations=20)
-    rf, rr = solve(fast, q0, s), solve(ref, q0, s)
+    # The drawn goal may be out of the chain's reach: the paths are compared all the same.
+    rf, rr = solve(fast, q0, s, check_goal=False), solve(ref, q0, s, check_goal=False)
     assert rf.iterations == rr.iterations
     assert_close(rf.q, rr.q, 1e-9, 1e-12, "iterates with an orientation goal")
 

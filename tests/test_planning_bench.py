@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ import pytest
 from newtonapf.bench.fallback_report import fallback_lines, has_global
 from newtonapf.bench.report import summary_markdown
 from newtonapf.bench.suite import load_suite, suite_from_dict
+from newtonapf.bench.sweep import report_text
 from newtonapf.bench.task import RunSpec, run
 from test_planning_fallback import U_TRAP
 
@@ -99,8 +101,12 @@ def test_the_report_table_is_computed_from_the_rows() -> None:
 
 
 def test_the_section_is_in_summary_md_only_with_a_fallback_variant() -> None:
+    suite = SimpleNamespace(name="s", family=SimpleNamespace(name="planar_random"), seed=1,
+                            timeout=60.0, grid_keys=())
+    text = report_text(suite, rows(), [])
+    assert "## Global fallback" in text
     kw = {"suite_name": "s", "family": "planar_random", "seed": 1, "count": 3,
           "timeout": 60.0, "grid_keys": (), "redraws": 0, "scenes_redrawn": 0}
-    assert "## Global fallback" in summary_markdown(rows(), **kw)
+    assert "## Global fallback" not in summary_markdown(rows(), **kw)  # the caller adds it
     plain = [x for x in rows() if x["variant"] == 0]
-    assert "## Global fallback" not in summary_markdown(plain, **kw)
+    assert "## Global fallback" not in report_text(suite, plain, [])

@@ -2,86 +2,38 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from functools import cached_property
+import warnings
 
 import numpy as np
 
 from newtonapf.assembly import Model, assemble
-from newtonapf.errors import CollisionAtStartError, InputError
+from newtonapf.checks import check_problem
+from newtonapf.errors import CollisionAtStartError, InputError, JointLimitWarning
+from newtonapf.evaluation import Clearance, Evaluation
 from newtonapf.fields.attraction import PositionAttraction
 from newtonapf.fields.field import Field
 from newtonapf.fields.joint_limits import JointLimitRepulsion
-from newtonapf.geometry.proximity import Proximity, World
+from newtonapf.fields.repulsion import ObstacleRepulsion
+from newtonapf.fields.self_collision import SelfCollisionRepulsion
+from newtonapf.geometry.proximity import World
 from newtonapf.kernels import compile_problem
 from newtonapf.kinematics.base import Robot, RobotState
-from newtonapf.validation import check_configuration, check_problem, real
+from newtonapf.validation import check_configuration, real
 
 
-@dataclass(frozen=True)
-class Clearance:
-    """How far every monitored pair is from its forbidden zone.
+def _pole(fields: list[Field], kind: type, given: float | None, name: str) -> float | None:
+    """``given``, or else the forbidden distance of the fields of type ``kind`` (0: none).
 
-    Attributes:
-        pairs: (L, M) ``rho - rho0`` of every link/obstacle pair [m].
-        self_pairs: (P,) ``rho - rho0_self`` of every self-collision pair [m] (a lower
-            bound for pairs the broad phase found far apart).
-        joints: (nq,) distance of each joint to its nearer limit [rad]; (0,) for a
-            robot without limits.
-        joint_rho0: The joint-limit barrier's pole distance [rad] when the problem has a
-            joint-limit field: a joint at or within it is unsafe (the barrier is
-            infinite there). None without one: a joint may then rest on its limit.
+    A value given is returned as it is: :func:`~newtonapf.checks.check_problem` refuses
+    it when it differs from a field's barrier.
     """
-
-    pairs: np.ndarray
-    self_pairs: np.ndarray
-    joints: np.ndarray
-    joint_rho0: float | None = None
-
-    @cached_property
-    def links(self) -> np.ndarray:
-        """(L,) each link's minimum clearance to any obstacle [m]; inf with none."""
-        if self.pairs.shape[1] == 0:
-            return np.full(self.pairs.shape[0], np.inf)
-        return self.pairs.min(axis=1)
-
-    @cached_property
-    def minimum(self) -> float:
-        """The smallest metric clearance over obstacles and self pairs [m]."""
-        m = np.inf
-        if self.pairs.size:
-            m = min(m, float(self.pairs.min()))
-        if self.self_pairs.size:
-            m = min(m, float(self.self_pairs.min()))
-        return m
-
-    @property
-    def safe(self) -> bool:
-        """No pair is at or inside its forbidden zone and no joint outside its limits."""
-        if self.joints.size == 0:
-            joints_ok = True
-        elif self.joint_rho0 is None:
-            joints_ok = bool(self.joints.min() >= 0.0)
-        else:
-            joints_ok = bool(self.joints.min() > self.joint_rho0)
-        return self.minimum > 0.0 and joints_ok
-
-
-@dataclass(frozen=True)
-class Evaluation:
-    """The potential and clearances at one configuration (no derivatives).
-
-    Attributes:
-        state: The robot at that configuration.
-        prox: The distances there.
-        value: Total potential [J]; +inf when not :attr:`Clearance.safe`.
-        clearance: Clearances there.
-    """
-
-    state: RobotState
-    prox: Proximity
-    value: float
-    clearance: Clearance
+    if given is not None:
+        return given
+    poles = sorted({f.barrier.rho0 for f in fields if isinstance(f, kind)})
+    if len(poles) > 1:
+        raise InputError(f"Problem.{name}", f"the {kind.__name__} fields disagree, with rho0 = "
+                         f"{', '.join(f'{p:g}' for p in poles)} m; give them one rho0")
+    return poles[0] if poles else 0.0
 
 
 class Problem:
@@ -91,12 +43,22 @@ class Problem:
         robot: The robot.
         world: Obstacles and self-collision pairs.
         attraction: The goal field.
-        fields: Repulsion fields (obstacles, self-collision, joint limits).
-        rho0: Forbidden distance for link/obstacle pairs [m].
-        self_rho0: Forbidden distance for self-collision pairs [m].
+        fields: Repulsion fields (obstacles, self-collision, joint limits). Exactly these
+            are summed: a robot with joint limits and no :class:`JointLimitRepulsion`
+            here gets a :class:`~newtonapf.errors.JointLimitWarning` (the step check
+            still keeps every configuration within the limits).
+        rho0: Forbidden distance for link/obstacle pairs [m]. None (the default) takes
+            it from the :class:`ObstacleRepulsion` field's barrier, 0 without one; a
+            value given must equal that barrier's.
+        self_rho0: Forbidden distance for self-collision pairs [m]. None (the default)
+            takes it from the :class:`SelfCollisionRepulsion` field's barrier, 0 without
+            one; a value given must equal that barrier's.
         full_hessian: Add the arm-curvature term to eq. 3's Hessian.
         goal_fields: Further goal terms besides the position attraction (an
             orientation goal); they always contribute, like the attraction.
+
+    Raises:
+        InputError: When the parts disagree (see :func:`newtonapf.checks.check_problem`).
     """
 
     def __init__(
@@ -105,8 +67,8 @@ class Problem:
         world: World,
         attraction: PositionAttraction,
         fields: list[Field],
-        rho0: float,
-        self_rho0: float = 0.0,
+        rho0: float | None = None,
+        self_rho0: float | None = None,
         full_hessian: bool = False,
         goal_fields: tuple[Field, ...] = (),
     ) -> None:
@@ -115,8 +77,10 @@ class Problem:
         self.attraction = attraction
         self.goal_fields = [attraction, *goal_fields]
         self.fields = [*self.goal_fields, *fields]
-        self.rho0 = real(rho0, "Problem.rho0", "m", ge=0)
-        self.self_rho0 = real(self_rho0, "Problem.self_rho0", "m", ge=0)
+        self.rho0 = real(_pole(fields, ObstacleRepulsion, rho0, "rho0"), "Problem.rho0", "m",
+                         ge=0)
+        self.self_rho0 = real(_pole(fields, SelfCollisionRepulsion, self_rho0, "self_rho0"),
+                              "Problem.self_rho0", "m", ge=0)
         self.full_hessian = full_hessian
         # Pairs near a forbidden zone need exact distances even with no field asking
         # for them: a broad-phase lower bound must never raise a false alarm.
@@ -129,6 +93,12 @@ class Problem:
         limit_poles = [f.barrier.rho0 for f in self.fields if isinstance(f, JointLimitRepulsion)]
         self.joint_rho0: float | None = max(limit_poles) if limit_poles else None
         check_problem(self)
+        if robot.has_limits and not limit_poles:
+            warnings.warn(JointLimitWarning(
+                "the robot has joint limits but the problem has no JointLimitRepulsion: "
+                "steps stop at a limit and a run may stall against one; add "
+                "JointLimitRepulsion(Barrier(0.0, 0.15, k), robot.lower, robot.upper)"
+            ), stacklevel=2)
         self._kernel = compile_problem(self)
 
     @property
@@ -224,6 +194,25 @@ class Problem:
         terms = [t for f in self.fields if (t := f.terms(ev.state, ev.prox, full)) is not None]
         return assemble(terms, self.nq, full, n_goal=len(self.goal_fields), hessian=hessian)
 
+    def _units_hint(self, q: np.ndarray) -> str:
+        """A hint for a start given in degrees, or "" when it does not look like one.
+
+        It looks like degrees when some angle is beyond a half turn and the same numbers
+        read as degrees are within every limit, or when some angle is beyond a full turn
+        (no revolute joint of the shipped robots turns that far).
+        """
+        big = float(np.max(np.abs(q), initial=0.0))
+        if big <= np.pi:
+            return ""
+        as_degrees = np.radians(q)
+        if np.all(as_degrees >= self.robot.lower) and np.all(as_degrees <= self.robot.upper):
+            shown = ", ".join(f"{v:.4g}" for v in as_degrees)
+            return (f"; angles are in radians, and these look like degrees: read as degrees "
+                    f"they would be [{shown}] rad, within the limits")
+        if big > 2.0 * np.pi:
+            return "; angles are in radians (a value beyond 2 pi looks like degrees)"
+        return ""
+
     def check_start(self, q: np.ndarray) -> Evaluation:
         """Evaluate the start configuration and refuse one already in collision.
 
@@ -239,8 +228,9 @@ class Problem:
             j = int(np.argmin(c.joints))
             raise CollisionAtStartError(
                 "robot.q0",
-                f"joint {j + 1} is outside its limits [{self.robot.lower[j]:.4g}, "
-                f"{self.robot.upper[j]:.4g}] rad",
+                f"joint {j + 1} is at {q[j]:.4g} rad, outside its limits "
+                f"[{self.robot.lower[j]:.4g}, {self.robot.upper[j]:.4g}] rad"
+                f"{self._units_hint(q)}",
                 float(c.joints.min()),
             )
         if c.pairs.size and c.pairs.min() <= 0:
@@ -273,3 +263,6 @@ class Problem:
                         float(c.joints[j] - f.barrier.rho0),
                     )
         return ev
+
+
+__all__ = ["Clearance", "Evaluation", "Problem"]

@@ -120,6 +120,9 @@ class GoalSampler:
             far = self.rng.uniform(self.lower, self.upper)
             q0 = near + self.rng.uniform() * (far - near)
         run = solve(self.ik, q0, self.settings)
+        if run.reason == "interrupted":
+            # solve ends a run cleanly on Ctrl-C; the plan must end with it.
+            raise KeyboardInterrupt
         q = wrap_unlimited(run.q[-1], self.unlimited, self.route[-1])
         if np.any(q < self.lower) or np.any(q > self.upper):
             return None
