@@ -452,7 +452,8 @@ EXAMPLES: dict[tuple[str, ...], tuple[str, Patch, Check]] = {
     ("solver", "damping"): ("planar", {"solver": {"damping": {"shift": 3.0}}},
                             lambda s: s.settings.damping.shift == 3.0),
     ("solver", "fallback"): ("planar", {"solver": {"fallback": "ompl"}},
-                             lambda s: s.settings.fallback == "ompl"),
+                             lambda s: s.settings.fallback == "ompl"
+                             and s.controller().fallback is not None),
     ("solver", "global_planner"): ("planar", {"solver": {"global_planner": "prm"}},
                                    lambda s: s.settings.global_planner == "prm"),
     ("solver", "global_time"): ("planar", {"solver": {"global_time": 2.5}},
@@ -488,6 +489,9 @@ EXAMPLES: dict[tuple[str, ...], tuple[str, Patch, Check]] = {
                          lambda s: s.controller().law == "legacy"),
     ("control", "filter"): ("planar", {"control": {"filter": "none"}},
                             lambda s: s.controller().filter is None),
+    ("control", "stall_time"): (
+        "planar", {"control": {"stall_time": 0.5}, "solver": {"fallback": "ompl"}},
+        lambda s: s.controller().fallback.stall_time == 0.5),
 }
 """(table, key) -> (base scene, the keys to add, a check that the key took effect)."""
 

@@ -464,6 +464,9 @@ def _print_simulation(name: str, s: dict[str, Any]) -> None:
     lat = s["latency_us"]
     print(f"  latency         p50 {fmt(lat['p50'], 'us')}, p99 {fmt(lat['p99'], 'us')}, "
           f"deadline misses {s['deadline_misses']}")
+    if s.get("fallback_used"):
+        print(f"  global fallback route {fmt(s['global_path_length'], 'rad')}, planning "
+              f"{fmt(s['global_planning_time'], 's')}, replans {s['replans']}")
 
 
 def cmd_simulate(args: argparse.Namespace, signals: _Signals) -> int:

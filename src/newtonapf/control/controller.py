@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -34,6 +35,9 @@ from newtonapf.solver.newton import Damping
 from newtonapf.solver.policies import blocked_joints
 from newtonapf.solver.safety import step_is_safe
 from newtonapf.solver.stepper import NumericalError, Stepper
+
+if TYPE_CHECKING:
+    from newtonapf.control.route import RouteFallback
 
 __all__ = ["DEFAULT_VELOCITY", "FILTERS", "LAWS", "Command", "Controller", "TickReport",
            "default_velocity_limits"]
@@ -140,6 +144,10 @@ class Controller:
         horizon: Prediction horizon [s] of the filter's moving-obstacle rows.
         fused: Run the tick in one compiled call where the kernels cover the problem
             (:mod:`newtonapf.control.fused`); False keeps the Python tick, its reference.
+        fallback: The global fallback (:class:`~newtonapf.control.route.RouteFallback`;
+            the tracking law only): after a stall, the tick heads for the waypoints of a
+            route planned in the background instead of along the method's direction,
+            with the Python tick.
 
     Raises:
         InputError: On an invalid rate, limit, gain or beta; UnknownNameError on an
@@ -163,6 +171,7 @@ class Controller:
         filter: str = "barrier",  # noqa: A002 - the scene key's name
         horizon: float = DEFAULT_HORIZON,
         fused: bool = True,
+        fallback: RouteFallback | None = None,
     ) -> None:
         if isinstance(rate, bool) or not (np.isfinite(rate) and rate > 0):
             raise InputError("control.rate", f"must be a finite number > 0 [Hz], got {rate}")
@@ -178,6 +187,9 @@ class Controller:
             raise InputError("control.beta", f"must be in [0, 1), got {beta}")
         if isinstance(gain, bool) or not (np.isfinite(gain) and gain > 0):
             raise InputError("control.gain", f"must be a finite number > 0 [1/s], got {gain}")
+        if fallback is not None and law != "tracking":
+            raise InputError("solver.fallback", "the controller's fallback needs "
+                             f"control.law = \"tracking\", got {law!r}")
         nq = problem.nq
         self.problem = problem
         self.rate = float(rate)
@@ -219,6 +231,11 @@ class Controller:
         self._pending: tuple | None = None
         self.fused = fused_for(self) if fused else None
         """The compiled tick, or None (the Python tick runs)."""
+        self.fallback = fallback
+        self.route_target: np.ndarray | None = None
+        """(nq,) the waypoint [rad] the current tick heads for, or None (the method's law)."""
+        self.route_ticks = 0
+        """Ticks that followed a route of the fallback."""
         self._started = False
         self._track = np.zeros((nq, otg.TRACK_ROWS, 5))
         self._nseg = np.zeros(nq, dtype=np.int64)
@@ -235,6 +252,9 @@ class Controller:
         self._started = True
         if self.fused is not None:
             self.fused.reset()
+        self.route_target = None
+        if self.fallback is not None:
+            self.fallback.reset(self.ticks * self.dt)
 
     # -- the tick --------------------------------------------------------------------
 
@@ -262,9 +282,12 @@ class Controller:
             raise InputError("q", f"must be {self.problem.nq} finite joint angles [rad]")
         if not self._started:
             self.reset(q, qdot)
-        if self.fused is not None:
+        route = self._route(q)
+        if self.fused is not None and route is None:
             kind, cuts, checks, infeasible = self.fused.step(q, self._cmd)
             self._count(kind, infeasible)
+            if self.fallback is not None:
+                self.fallback.observe(self.fused.goal_error())
             self.ticks += 1
             self._last = None
             self._pending = (self._cmd[1].copy(), kind, cuts, checks, self.fused.target.copy(),
@@ -277,13 +300,27 @@ class Controller:
             report = self._tick(q, ev)
         self.ticks += 1
         self._pending = None
+        goal_error = float(np.linalg.norm(self.problem.attraction.error(ev.state)))
+        if self.fallback is not None:
+            self.fallback.observe(goal_error)
         self._last = TickReport(
             self.command.qd.copy(), ev.clearance.minimum, report[0] == "recovery", report[1],
-            time.perf_counter() - t0, ev, report[0],
-            float(np.linalg.norm(self.problem.attraction.error(ev.state))), report[2],
-            report[3],
+            time.perf_counter() - t0, ev, report[0], goal_error, report[2], report[3],
         )
         return self.command.qd.copy()
+
+    def _route(self, q: np.ndarray) -> np.ndarray | None:
+        """The fallback's waypoint for this tick [rad] (:attr:`route_target`), or None."""
+        if self.fallback is None:
+            return None
+        following = self.route_target is not None
+        self.route_target = self.fallback.target(self.ticks * self.dt, q)
+        if self.route_target is None:
+            if following and self.fused is not None:
+                self.fused.reset()  # its memory is of the ticks before the route
+            return None
+        self.route_ticks += 1
+        return self.route_target
 
     def _count(self, kind: str, infeasible: bool) -> None:
         """The counters of a fused tick (the Python tick counts where it decides)."""
@@ -324,7 +361,8 @@ class Controller:
             self._adopt(q, target)
             return "recovery", 0, 0, target
         try:
-            d = self._direction(ev)
+            # Following a route, the displacement target is the way to its waypoint.
+            d = self._direction(ev) if self.route_target is None else self.route_target - q
         except NumericalError:
             self.failures += 1
             direction.failed()

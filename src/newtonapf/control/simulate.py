@@ -20,6 +20,7 @@ import numpy as np
 
 from newtonapf.control.controller import Controller
 from newtonapf.control.motion import WorldMotion
+from newtonapf.control.route import fallback_summary
 from newtonapf.interrupts import is_interrupt
 from newtonapf.problem import Problem
 from newtonapf.solver.run import PROGRESS_PERIOD, ProgressReport
@@ -97,7 +98,8 @@ class SimulationResult:
         limits: The limits the controller used (``as_dict`` of its JointLimits).
         counts: The controller's counters: ``safe_stops``, ``evasions``,
             ``infeasible_ticks``, ``failures``.
-        extra: Further summary keys from the plant (``contacts``, ``tracking_error``).
+        extra: Further summary keys from the plant (``contacts``, ``tracking_error``) and
+            the controller's global fallback (:func:`newtonapf.control.route.fallback_summary`).
     """
 
     reason: str
@@ -208,6 +210,7 @@ def simulate(
     has_orientation = len(problem.goal_fields) > 1
     reason, time_to_goal = "duration", None
     tick = 0
+    fallback = getattr(controller, "fallback", None)
     wall0 = last_report = time.perf_counter()
 
     def record(t: float, ev) -> bool:
@@ -228,6 +231,8 @@ def simulate(
             while True:
                 t = tick * dt
                 _forecast(controller, motion, t)
+                if fallback is not None:
+                    fallback.wait_real_time()  # between ticks: no tick's time
                 q, qd_meas = plant.measure()
                 qdot = controller.step(q, qd_meas)
                 ev = controller.last.evaluation
@@ -268,6 +273,9 @@ def simulate(
         if not is_interrupt(e):
             raise
         reason = "interrupted"
+    finally:
+        if fallback is not None:
+            fallback.close()  # a plan still running is cancelled
     # An interrupt can land anywhere in a tick: keep the rows every list has, and the
     # state reached by the last command applied, so no tick is lost.
     rows = min(len(ts), len(qs), len(cl), len(scl), len(err), len(ang), len(goal))
@@ -291,6 +299,7 @@ def simulate(
     counts = {"safe_stops": controller.safe_stops, "evasions": controller.evasions,
               "infeasible_ticks": controller.infeasible_ticks, "failures": controller.failures}
     extra = dict(getattr(plant, "summary", dict)())
+    extra.update(fallback_summary(fallback))
     return SimulationResult(
         reason=reason,
         converged=bool(rows and at_goal[-1]),
@@ -397,8 +406,10 @@ def simulation_summary(result: SimulationResult) -> dict[str, Any]:
         [rad/s], ``peak_joint_acceleration`` [rad/s^2] and ``peak_joint_jerk``
         [rad/s^3] per joint (finite differences of the commanded velocity and
         acceleration), ``limits`` ``{velocity, acceleration, jerk}`` per joint as used,
-        ``velocity_reversals`` per joint, ``rate`` [Hz], and the plant's keys
-        (``contacts``, ``tracking_error`` with ``--physics mujoco``).
+        ``velocity_reversals`` per joint, ``rate`` [Hz], the global fallback's
+        ``fallback_used``, ``global_planning_time`` [s], ``global_path_length`` [rad] and
+        ``replans`` (docs/planning.md), and the plant's keys (``contacts``,
+        ``tracking_error`` with ``--physics mujoco``).
     """
     lat = result.latency * 1e6
     pct = (lambda p: float(np.percentile(lat, p))) if lat.size else (lambda p: None)

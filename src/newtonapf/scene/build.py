@@ -423,10 +423,20 @@ class Scene:
             max_joint_velocity: Joint speed limit [rad/s]; None for
                 ``control.max_joint_velocity`` (or the robot's own).
             method: ``newton`` | ``gd`` | ``momentum``; None for ``solver.method``.
+
+        With ``solver.fallback = "ompl"`` it has the global fallback
+        (:class:`~newtonapf.control.route.RouteFallback`, ``control.stall_time``), which
+        plans in problems of its own built from :attr:`config`.
         """
         from newtonapf.control import Controller
 
         c = self.control
+        fallback = None
+        if self.settings.fallback != "none":
+            from newtonapf.control.route import RouteFallback
+
+            fallback = RouteFallback(self.problem, self.fresh_problem, self.settings,
+                                     c.stall_time)
         return Controller(
             self.problem, rate=c.rate if rate is None else rate,
             max_joint_velocity=c.max_joint_velocity if max_joint_velocity is None
@@ -434,8 +444,13 @@ class Scene:
             method=method or self.settings.method,
             max_joint_acceleration=c.max_joint_acceleration, beta=self.settings.beta,
             max_joint_jerk=c.max_joint_jerk, gain=c.gain, law=c.law, filter=c.filter,
-            horizon=c.horizon,
+            horizon=c.horizon, fallback=fallback,
         )
+
+    def fresh_problem(self) -> Problem:
+        """A new problem of this scene, sharing nothing with :attr:`problem` (t = 0)."""
+        table = {k: v for k, v in self.config.items() if k != "control"}
+        return scene_from_dict(copy.deepcopy(table), self.name, self.path).problem
 
     def with_overrides(
         self, method: str | None = None, step: str | None = None, **solver_kw: Any

@@ -27,6 +27,7 @@ from newtonapf.control.controller import FILTERS, LAWS
 from newtonapf.control.filter import DEFAULT_HORIZON
 from newtonapf.control.law import DEFAULT_GAIN
 from newtonapf.control.motion import ConstantVelocity, Motion, PathMotion
+from newtonapf.control.route import DEFAULT_STALL_TIME
 from newtonapf.errors import InputError
 from newtonapf.scene import schema
 
@@ -46,7 +47,7 @@ def motion_keys(kind: str) -> tuple[str, ...]:
 
 
 CONTROL_KEYS = ("rate", "duration", "max_joint_velocity", "max_joint_acceleration",
-                "max_joint_jerk", "hold", "gain", "horizon", "law", "filter")
+                "max_joint_jerk", "hold", "gain", "horizon", "law", "filter", "stall_time")
 """Keys of the ``[control]`` table."""
 
 
@@ -149,6 +150,8 @@ class ControlSettings:
         horizon: The safety filter's prediction horizon for moving obstacles [s].
         law: ``tracking`` (the default) or ``legacy`` (the law before it, a baseline).
         filter: ``barrier`` (the velocity-aware safety filter, the default) or ``none``.
+        stall_time: With ``solver.fallback = "ompl"``, time without progress toward the
+            goal after which a global route is planned in the background [s].
     """
 
     rate: float = 1000.0
@@ -161,6 +164,7 @@ class ControlSettings:
     horizon: float = DEFAULT_HORIZON
     law: str = "tracking"
     filter: str = "barrier"
+    stall_time: float = DEFAULT_STALL_TIME
 
 
 def check_control(value: Any, nq: int) -> ControlSettings:
@@ -182,6 +186,8 @@ def check_control(value: Any, nq: int) -> ControlSettings:
         out["gain"] = schema.number(t["gain"], "control.gain", "1/s", gt=0)
     if "horizon" in t:
         out["horizon"] = schema.number(t["horizon"], "control.horizon", "s", ge=0)
+    if "stall_time" in t:
+        out["stall_time"] = schema.number(t["stall_time"], "control.stall_time", "s", gt=0)
     for name, choices in (("law", LAWS), ("filter", FILTERS)):
         if name in t:
             out[name] = schema.choice(t[name], f"control.{name}", choices)

@@ -1,0 +1,168 @@
+"""The controller's global fallback: a route planned in the background, followed by the tick.
+
+The scene is the planner's U trap (tests/test_planning_fallback.py) with a circle
+drifting past below the arm: the reactive controller stalls on the far side of the U,
+0.57 m from the goal, however long it runs; with ``solver.fallback = "ompl"`` it plans
+a route after ``control.stall_time`` of no progress, follows it round the U and ends at
+the goal, with every tick clear.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from newtonapf.cli import main
+from newtonapf.control.route import (
+    WAYPOINT_SPACING,
+    WAYPOINT_TOLERANCE,
+    Route,
+    StallTimer,
+)
+from newtonapf.control.simulate import simulate, simulation_summary
+from newtonapf.errors import InputError
+from newtonapf.planning.path import first_unsafe_segment
+from newtonapf.scene import scene_from_dict
+from test_cli import write_scene
+from test_planning_fallback import U_TRAP
+
+RATE = 100.0
+"""Control rate of these runs [Hz] (the trap is slow: a few hundred ticks a second)."""
+
+
+def moving_trap(fallback: str = "ompl", stall_time: float = 1.0) -> dict:
+    d = copy.deepcopy(U_TRAP)
+    d["solver"] = {"fallback": fallback, "global_time": 20.0}
+    d["obstacles"].append({"type": "circle", "center": [0.9, -0.2], "radius": 0.05,
+                           "velocity": [0.0, 0.02]})
+    d["control"] = {"rate": RATE, "stall_time": stall_time}
+    return d
+
+
+def run(scene, duration: float):
+    controller = scene.controller()
+    result = simulate(scene.problem, scene.q0, controller, scene.motion, duration=duration,
+                      tolerance=scene.settings.tolerance)
+    return controller, result, simulation_summary(result)
+
+
+@pytest.fixture(scope="module")
+def rescued():
+    scene = scene_from_dict(moving_trap())
+    return (scene, *run(scene, 40.0))
+
+
+def test_without_the_fallback_the_controller_stalls_in_the_trap() -> None:
+    scene = scene_from_dict(moving_trap("none"))
+    controller, result, s = run(scene, 4.0)
+    assert controller.fallback is None
+    assert not result.converged and result.reason == "duration"
+    assert s["final_error"] > 0.5 and s["violations"] == 0
+    # Stuck: the last two seconds moved the goal frame by less than a millimetre.
+    assert abs(result.error[-1] - result.error[-int(2 * RATE)]) < 1e-3
+    assert s["fallback_used"] is False and s["replans"] == 0
+    assert s["global_planning_time"] is None and s["global_path_length"] is None
+
+
+def test_the_fallback_ends_at_the_goal_round_the_trap(rescued) -> None:
+    scene, controller, result, s = rescued
+    assert result.converged and result.reason == "goal", s
+    assert s["violations"] == 0 and s["min_clearance"] > 0.0
+    assert s["fallback_used"] is True and controller.route_ticks > 0
+    assert s["global_path_length"] > 0.0 and s["global_planning_time"] > 0.0
+    assert controller.fallback.error is None
+
+
+def test_the_plan_is_asked_for_exactly_stall_time_after_the_last_progress(rescued) -> None:
+    scene, controller, result, s = rescued
+    asked = controller.fallback.asked[0]
+    # The last time before then that the goal error fell 1 mm below its best so far.
+    best, since = math.inf, 0.0
+    for t, e in zip(result.t, result.error, strict=True):
+        if t >= asked:
+            break
+        if e < best - 1e-3:
+            best, since = e, t
+    stall = scene.control.stall_time
+    assert since + stall - 1e-9 <= asked <= since + stall + 1.0 / RATE + 1e-9
+    assert result.error[int(round(asked * RATE))] > 0.5  # stalled far from the goal
+
+
+def test_a_blocked_route_is_planned_again_and_the_arm_still_ends_at_the_goal(rescued) -> None:
+    """A route straight through the U (as if the world had changed after the plan): the
+    arm stops at the wall, makes no progress toward its waypoint for stall_time, plans
+    again from there, and follows the new route to the goal."""
+    scene0, _, done, _ = rescued
+    scene = scene_from_dict(moving_trap(stall_time=0.5))
+    blocked = np.array([scene.q0, done.q[-1]])
+    assert first_unsafe_segment(scene.problem, blocked) is not None  # it crosses the U
+    controller = scene.controller()
+    fallback = controller.fallback
+    controller.reset(scene.q0)
+    fallback.follow(blocked, scene.q0)
+    q = scene.q0.copy()
+    clearance, reached = math.inf, False
+    for tick in range(int(40 * RATE)):
+        scene.motion.apply(tick / RATE)
+        fallback.wait_real_time()
+        controller.step(q)
+        clearance = min(clearance, controller.last.clearance)
+        q = controller.command.q.copy()
+        err = float(np.linalg.norm(scene.problem.attraction.error(scene.problem.robot.state(q))))
+        if err < scene.settings.tolerance:
+            reached = True
+            break
+    fallback.close()
+    assert fallback.replans >= 1 and fallback.plans >= 1 and fallback.routes >= 2
+    assert reached and clearance > 0.0
+
+
+def test_the_stall_timer_fires_after_stall_time_without_progress_and_not_before() -> None:
+    timer = StallTimer(1.0, 1e-3)
+    dt = 0.01
+    assert not timer.update(0.0, 0.5)
+    fired = [k for k in range(1, 300) if timer.update(k * dt, 0.5 - 0.0005 * (k % 2))]
+    assert fired[0] == 100  # exactly stall_time after the best, by the tick
+    timer.restart(3.0)
+    # Falling by more than the progress each tick: never a stall.
+    assert not any(timer.update(3.0 + k * dt, 0.5 - 0.002 * k) for k in range(300))
+
+
+def test_a_route_passes_its_waypoints_within_the_tolerance_and_ends() -> None:
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    route = Route(path, np.array([0.4, 0.0]))
+    assert np.max(np.abs(np.diff(route.waypoints, axis=0))) <= WAYPOINT_SPACING + 1e-12
+    wp = route.advance(np.array([0.4, 0.0]))
+    assert np.linalg.norm(wp - [0.4, 0.0]) >= WAYPOINT_TOLERANCE  # ahead of the arm
+    assert wp[0] > 0.4 and wp[1] == 0.0  # along the path, not back to its start
+    held = route.advance(np.array([0.4, 0.0]))
+    assert np.array_equal(held, wp)  # no progress, no advance
+    assert route.advance(np.array([1.0, 0.95])) is not None  # no skipping ahead
+    for q in route.waypoints[route.index:]:  # the arm walks the route
+        out = route.advance(q)
+    assert out is None  # within the tolerance of the end: the route is done
+
+
+def test_a_stall_time_not_above_zero_is_one_line_naming_the_key() -> None:
+    with pytest.raises(InputError, match="control.stall_time"):
+        scene_from_dict(moving_trap(stall_time=0.0))
+    d = moving_trap()
+    d["control"]["law"] = "legacy"
+    with pytest.raises(InputError, match="solver.fallback.*tracking"):
+        scene_from_dict(d).controller()
+
+
+def test_simulate_json_has_the_fallback_keys(tmp_path: Path, capsys) -> None:
+    path = write_scene(tmp_path / "trap.toml", moving_trap("none"))
+    out = tmp_path / "s.json"
+    assert main(["simulate", str(path), "--duration", "0.05", "--json", str(out),
+                 "--quiet"]) == 1
+    s = json.loads(out.read_text())
+    assert s["fallback_used"] is False and s["replans"] == 0
+    assert s["global_planning_time"] is None and s["global_path_length"] is None
+    capsys.readouterr()
