@@ -22,7 +22,7 @@ from newtonapf.planning.global_plan import plan_path
 from newtonapf.planning.path import densify
 from newtonapf.problem import Problem
 from newtonapf.solver.recorder import Recorder
-from newtonapf.solver.run import PlanResult, SolverSettings, solve
+from newtonapf.solver.run import GLOBAL_FALLBACKS, PlanResult, SolverSettings, solve
 
 
 def _path_rows(problem: Problem, path: np.ndarray) -> dict[str, np.ndarray]:
@@ -143,3 +143,6 @@ def _one_row(problem: Problem, q: np.ndarray) -> PlanResult:
         converged=False, reason="max_iterations", iterations=0, **arrays, safety_cuts=0,
         goal_iteration=-1, seconds_per_iteration=0.0, goal=np.array(problem.attraction.goal),
     )
+
+
+GLOBAL_FALLBACKS["ompl"] = fall_back

@@ -227,6 +227,11 @@ PROGRESS_PERIOD = 0.1
 FALLBACK_REASONS = ("stagnation", "blocked", "max_iterations")
 """Stop reasons of a local run short of the goal that start the global fallback."""
 
+GLOBAL_FALLBACKS: dict[str, Callable[[Problem, PlanResult, SolverSettings], PlanResult]] = {}
+"""``solver.fallback`` name -> what takes over a stalled run. Filled in by
+:mod:`newtonapf.planning.fallback` when it is imported (``newtonapf.solver`` imports it),
+so that this module does not import the planner that imports it."""
+
 
 def make_policy(settings: SolverSettings) -> StepPolicy:
     """The step policy that ``settings`` names."""
@@ -382,7 +387,5 @@ def solve(
         goal=np.array(problem.attraction.goal),
     )
     if s.fallback != "none" and reason in FALLBACK_REASONS and not result.converged:
-        from newtonapf.planning.fallback import fall_back
-
-        return fall_back(problem, result, s)
+        return GLOBAL_FALLBACKS[s.fallback](problem, result, s)
     return result
