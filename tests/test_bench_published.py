@@ -31,7 +31,13 @@ def test_published_summary_is_the_report_of_its_rows(folder: Path) -> None:
     rows = read_parquet(folder / "runs.parquet")
     scenes = sorted({r["scene"] for r in rows})
     assert scenes == list(range(len(scenes)))
-    assert [r["id"] for r in rows] == [str(r) for r in suite.runs(limit=len(scenes))]
+    published = {r["variant"] for r in rows}
+    want = [str(r) for r in suite.runs(limit=len(scenes)) if r.variant in published]
+    assert [r["id"] for r in rows] == want
+    # Only the global fallback's variants may be missing (added to the suites after this
+    # sweep was published; docs/planning.md#benchmarks).
+    missing = {v.label for i, v in enumerate(suite.variants) if i not in published}
+    assert missing <= {"newton+ompl", "ompl"}
     assert {r["family"] for r in rows} == {suite.family.name}
     assert {r["seed"] for r in rows} == {suite.seed}
     text = (folder / "summary.md").read_text()
