@@ -30,6 +30,7 @@ import numpy as np
 from newtonapf import __version__
 from newtonapf.errors import NewtonAPFError
 from newtonapf.interrupts import is_interrupt
+from newtonapf.planning.choices import FALLBACKS
 from newtonapf.problem import Problem
 from newtonapf.progress import TerminalProgress, wants_progress
 from newtonapf.scene import Scene, load_scene
@@ -101,6 +102,9 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--step", choices=POLICIES, help="override solver.step")
     plan.add_argument("--max-iterations", type=int, metavar="N",
                       help="override solver.max_iterations")
+    plan.add_argument("--fallback", choices=FALLBACKS,
+                      help="override solver.fallback: plan globally with OMPL when the "
+                           "field stalls ('ompl', needs newtonapf[planning])")
     plan.add_argument("--out", type=Path, metavar="TRAJ.csv",
                       help="write the trajectory: t,q1..qN,qd1..qdN,qdd1..qddN every "
                            "1/control.rate s, timed along the verified path (see --timing)")
@@ -134,6 +138,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--physics", choices=PHYSICS, default="none",
                      help="none: the arm is where the command puts it (default); mujoco: "
                           "the arm's dynamics and contacts in MuJoCo (extra 'physics')")
+    sim.add_argument("--fallback", choices=FALLBACKS,
+                     help="override solver.fallback (the controller's global fallback)")
     sim.add_argument("--out", type=Path, metavar="TRAJ.csv",
                      help="write the commands t,q1..qN,qd1..qdN,qdd1..qddN, one row per "
                      "tick, as CSV")
@@ -336,6 +342,12 @@ def _print_summary(name: str, summary: dict[str, Any]) -> None:
     if summary.get("joint_limit_margin") is not None:
         print(f"  joint margin    {fmt(summary['joint_limit_margin'], 'rad')}")
     print(f"  time/iteration  {fmt(summary['seconds_per_iteration'], 'ms', 1e3)}")
+    if summary.get("fallback_used"):
+        p = summary["parameters"]
+        found = summary.get("global_path_length")
+        path = f"a {found:.4g} rad path" if found is not None else "no path"
+        print(f"  global fallback {p['global_planner']}: {path} in "
+              f"{fmt(summary['global_planning_time'], 's')}")
 
 
 def _duration(seconds: float) -> str:
@@ -399,6 +411,8 @@ def cmd_plan(args: argparse.Namespace, signals: _Signals) -> int:
     overrides = {}
     if args.max_iterations is not None:
         overrides["max_iterations"] = args.max_iterations
+    if args.fallback is not None:
+        overrides["fallback"] = args.fallback
     scene = scene.with_overrides(method=args.method, step=args.step, **overrides)
     problem, settings = scene.problem, scene.settings
     problem.check_start(scene.q0)
@@ -460,6 +474,9 @@ def _print_simulation(name: str, s: dict[str, Any]) -> None:
     if "contacts" in s:
         print(f"  physics         contacts {s['contacts']} ticks, "
               f"tracking error {fmt(s.get('tracking_error'), 'rad')}")
+    if s.get("fallback_used"):
+        print(f"  global fallback route {fmt(s['global_path_length'], 'rad')}, planning "
+              f"{fmt(s['global_planning_time'], 's')}, replans {s['replans']}")
 
 
 def cmd_simulate(args: argparse.Namespace, signals: _Signals) -> int:
@@ -480,6 +497,8 @@ def cmd_simulate(args: argparse.Namespace, signals: _Signals) -> int:
     if args.physics == "mujoco":
         _needs("mujoco", "--physics mujoco", "physics")
     scene = load_scene(args.scene)
+    if args.fallback is not None:
+        scene = scene.with_overrides(fallback=args.fallback)
     control = scene.control
     rate = args.rate or control.rate
     duration = args.duration or control.duration

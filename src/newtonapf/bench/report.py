@@ -426,6 +426,7 @@ def summary_markdown(
     redraws: int,
     scenes_redrawn: int,
     plots: Sequence[str | Path] = (),
+    sections: Sequence[str] = (),
 ) -> str:
     """The sweep's ``summary.md``: identity, one table of every method, failures, plots.
 
@@ -441,6 +442,8 @@ def summary_markdown(
         scenes_redrawn: Number of scenes that needed at least one redraw.
         plots: Plot files to link, relative to the summary (absolute paths are cut to
             their file names).
+        sections: Further Markdown lines, before the plots (the global fallback's table:
+            :func:`newtonapf.bench.fallback_report.fallback_lines`).
 
     Returns:
         The Markdown text, ending with a newline.
@@ -493,6 +496,7 @@ def summary_markdown(
         *_reason_lines(groups),
         "",
     ]
+    lines += sections
     if plots:
         lines += ["## Plots", ""]
         for plot in plots:

@@ -174,6 +174,7 @@ def write_outputs(suite: Suite, rows: list[dict[str, Any]], out: Path, report: b
 
 def report_text(suite: Suite, rows: list[dict[str, Any]], plots: list[str]) -> str:
     """The ``summary.md`` of a suite's rows, with links to the plot files named."""
+    from newtonapf.bench.fallback_report import fallback_lines
     from newtonapf.bench.report import summary_markdown
 
     by_scene = {r["scene"]: r.get("redraws") or 0 for r in rows}
@@ -181,5 +182,5 @@ def report_text(suite: Suite, rows: list[dict[str, Any]], plots: list[str]) -> s
         rows, suite_name=suite.name, family=suite.family.name, seed=suite.seed,
         count=len(by_scene), timeout=suite.timeout, grid_keys=suite.grid_keys,
         redraws=sum(by_scene.values()), scenes_redrawn=sum(1 for v in by_scene.values() if v),
-        plots=plots,
+        plots=plots, sections=fallback_lines(rows),
     )

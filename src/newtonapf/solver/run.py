@@ -11,6 +11,7 @@ import numpy as np
 from newtonapf.checks import check_goal_reachable
 from newtonapf.errors import InputError, UnknownNameError
 from newtonapf.interrupts import is_interrupt
+from newtonapf.planning.choices import FALLBACKS, PLANNERS, require_ompl
 from newtonapf.problem import Evaluation, Problem
 from newtonapf.solver.directions import METHODS, make_direction
 from newtonapf.solver.newton import Damping
@@ -47,6 +48,15 @@ class SolverSettings:
             seen has dropped by less than ``stall_tol`` relative: the run is at a local
             minimum (or an unreachable goal) or creeping towards one.
         stall_tol: See ``stall_window``.
+        fallback: ``none`` | ``ompl``: when the run stalls (``stagnation`` or
+            ``blocked``) or reaches ``max_iterations``, plan a path in configuration
+            space with OMPL instead (see :mod:`newtonapf.planning`).
+        global_planner: The fallback's OMPL planner: ``rrtconnect`` | ``bitstar`` |
+            ``aorrtc`` | ``prm``.
+        global_time: The fallback's budget, goal configurations and planning together:
+            CPU time of the thread that plans [s] (see :mod:`newtonapf.planning.budget`).
+        seed: Seed of the fallback's random numbers (OMPL's and the goal
+            configurations' starts): the same seed plans the same path.
     """
 
     method: str = "newton"
@@ -63,6 +73,10 @@ class SolverSettings:
     min_step: float = 1e-12
     stall_window: int = 200
     stall_tol: float = 1e-6
+    fallback: str = "none"
+    global_planner: str = "rrtconnect"
+    global_time: float = 10.0
+    seed: int = 0
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -70,7 +84,7 @@ class SolverSettings:
         if self.step not in POLICIES:
             raise UnknownNameError("solver.step", self.step, POLICIES)
         for key in ("alpha", "max_step", "tolerance", "orientation_tolerance", "settle_step",
-                    "min_step", "stall_tol"):
+                    "min_step", "stall_tol", "global_time"):
             v = getattr(self, key)
             if isinstance(v, bool) or not (
                 isinstance(v, (int, float)) and np.isfinite(v) and v > 0
@@ -90,6 +104,14 @@ class SolverSettings:
             v = getattr(self, key)
             if isinstance(v, bool) or not (isinstance(v, int) and v >= 1):
                 raise InputError(f"solver.{key}", f"must be an integer >= 1, got {v}")
+        if isinstance(self.seed, bool) or not (isinstance(self.seed, int) and self.seed >= 0):
+            raise InputError("solver.seed", f"must be an integer >= 0, got {self.seed}")
+        if self.fallback not in FALLBACKS:
+            raise UnknownNameError("solver.fallback", self.fallback, FALLBACKS)
+        if self.global_planner not in PLANNERS:
+            raise UnknownNameError("solver.global_planner", self.global_planner, PLANNERS)
+        if self.fallback == "ompl":
+            require_ompl("solver.fallback")
 
 
 def default_damping(step: str) -> Damping:
@@ -112,7 +134,8 @@ class PlanResult:
     Attributes:
         converged: The end effector reached the goal tolerance.
         reason: ``goal`` | ``settled`` | ``stagnation`` | ``blocked`` | ``max_iterations``
-            | ``interrupted`` (KeyboardInterrupt) | ``numerical_error``.
+            | ``interrupted`` (KeyboardInterrupt) | ``numerical_error`` | ``no_path_found``
+            (the global fallback found no path within its budget).
         iterations: Steps taken.
         q: (T + 1, nq) configurations [rad].
         p_ee: (T + 1, d) end-effector positions [m].
@@ -133,6 +156,14 @@ class PlanResult:
         safety_cuts: Step halvings forced by the continuous collision check.
         goal_iteration: First iteration within the tolerance, or -1.
         seconds_per_iteration: Mean wall time of one loop iteration, start-up excluded [s].
+        goal: (d,) the goal position [m].
+        fallback_used: The local run stalled and the global fallback ran: the rows are
+            then its path (see :mod:`newtonapf.planning.fallback`), or the local run's
+            when it found none (``no_path_found``).
+        global_planning_time: Wall time of the fallback [s]; None when it did not run.
+        global_path_length: Joint-space length of the fallback's path, start to goal
+            configuration [rad]; None without one.
+        local_reason: The local run's own stop reason when the fallback ran, else None.
     """
 
     converged: bool
@@ -154,6 +185,10 @@ class PlanResult:
     goal_iteration: int
     seconds_per_iteration: float
     goal: np.ndarray
+    fallback_used: bool = False
+    global_planning_time: float | None = None
+    global_path_length: float | None = None
+    local_reason: str | None = None
 
     @property
     def final_error(self) -> float:
@@ -193,6 +228,14 @@ Progress = Callable[[ProgressReport], None]
 
 PROGRESS_PERIOD = 0.1
 """Seconds of wall time between two progress reports."""
+
+FALLBACK_REASONS = ("stagnation", "blocked", "max_iterations")
+"""Stop reasons of a local run short of the goal that start the global fallback."""
+
+GLOBAL_FALLBACKS: dict[str, Callable[[Problem, PlanResult, SolverSettings], PlanResult]] = {}
+"""``solver.fallback`` name -> what takes over a stalled run. Filled in by
+:mod:`newtonapf.planning.fallback` when it is imported (``newtonapf.solver`` imports it),
+so that this module does not import the planner that imports it."""
 
 
 def make_policy(settings: SolverSettings) -> StepPolicy:
@@ -255,6 +298,10 @@ def solve(
         check_goal: Refuse a goal that is provably out of reach before solving, as the
             scene loader does (the default). False solves anyway: the run goes as near
             as it can and ends by a stop rule (``stagnation``, ``max_iterations``).
+
+    With ``settings.fallback = "ompl"``, a run that stalls or reaches the iteration
+    limit hands over to the global fallback (:func:`newtonapf.planning.fallback.fall_back`),
+    whose path replaces the recorded iterates.
 
     Returns:
         The recorded run. It never contains a NaN and never a configuration inside a
@@ -334,7 +381,7 @@ def solve(
         reason = "numerical_error"
     elapsed = time.perf_counter() - start
     report(time.perf_counter())
-    return PlanResult(
+    result = PlanResult(
         converged=goal_iteration >= 0 and reached,
         reason=reason,
         iterations=len(rec) - 1,
@@ -344,3 +391,6 @@ def solve(
         seconds_per_iteration=elapsed / (len(rec) - 1) if len(rec) > 1 else 0.0,
         goal=np.array(problem.attraction.goal),
     )
+    if s.fallback != "none" and reason in FALLBACK_REASONS and not result.converged:
+        return GLOBAL_FALLBACKS[s.fallback](problem, result, s)
+    return result
