@@ -185,7 +185,9 @@ def test_cli_fallback_flag_solves_the_trap_quietly(tmp_path: Path) -> None:
         capture_output=True, text=True, timeout=120, cwd=ROOT,
     )
     assert p.returncode == 0, p.stderr
-    assert p.stderr == ""
+    # Nothing but a cold kernel cache's one-line compile notice, if the cache is cold.
+    noise = [ln for ln in p.stderr.splitlines() if not ln.startswith("newtonapf: compiling")]
+    assert noise == []
     assert "global fallback rrtconnect" in p.stdout
     doc = json.loads(out.read_text())
     assert doc["converged"] and doc["fallback_used"] and doc["parameters"]["fallback"] == "ompl"
