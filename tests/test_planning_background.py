@@ -90,8 +90,9 @@ def test_a_new_request_replaces_the_pending_and_cancels_the_running() -> None:
     stuck = dataclasses.replace(settings(0), global_time=60.0)
     with BackgroundPlanner(lambda: scene_from_dict(table()).problem, stuck) as planner:
         first = planner.submit(live.q0, _walled_in(live))
-        while not first.running():
+        while not (first.running() or first.done()):
             time.sleep(0.01)
+        assert first.running()
         second = planner.submit(live.q0, snap)
         third = planner.submit(live.q0, snap)  # replaces the second before it runs
         t0 = time.perf_counter()
@@ -121,6 +122,15 @@ def test_cancel_stops_a_running_plan_and_close_stops_the_worker() -> None:
 
 
 def _walled_in(live) -> WorldSnapshot:
-    """A snapshot whose goal is out of reach: the plan runs until its budget or a cancel."""
+    """A snapshot whose goal is walled in: the plan runs until its budget or a cancel.
+
+    The trap's circles are moved onto a ring of radius 0.12 m round the goal, their
+    forbidden zones overlapping: the goal is within reach and clear of every obstacle
+    (so no check refuses it at once), but every configuration that reaches it crosses
+    the ring.
+    """
     snap = WorldSnapshot.take(live.problem)
-    return dataclasses.replace(snap, goal=np.array([3.0, 0.0]))
+    m = len(snap.positions)
+    angle = 2.0 * np.pi * np.arange(m) / m
+    ring = snap.goal + 0.12 * np.column_stack([np.cos(angle), np.sin(angle)])
+    return dataclasses.replace(snap, positions=ring)
