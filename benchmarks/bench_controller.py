@@ -42,7 +42,7 @@ from bench_planar import machine  # noqa: E402
 from newtonapf.control import Controller  # noqa: E402
 from newtonapf.control.motion import ConstantVelocity, WorldMotion  # noqa: E402
 from newtonapf.kernels import backend_name  # noqa: E402
-from newtonapf.scene import load_scene, scene_from_dict  # noqa: E402
+from newtonapf.scene import load_scene, read_toml, scene_from_dict  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -165,8 +165,9 @@ def main(argv: list[str] | None = None) -> int:
     cell = cell_scene()
     rows.append(("iiwa14 box cell (table + 4 boxes)", cell, np.zeros((len(cell["obstacles"]),
                                                                        3))))
-    test2 = load_scene(ROOT / "scenes" / "paper_test2.toml")
-    rows.append(("planar 15 (paper Test 2, static)", test2.config,
+    path = ROOT / "scenes" / "paper_test2.toml"
+    test2 = load_scene(path)
+    rows.append(("planar 15 (paper Test 2, static)", read_toml(path),
                  np.zeros((test2.problem.world.n_obstacles, 2))))
     for label, scene_dict, v in rows:
         r = time_ticks(scene_dict, v, args.ticks)
