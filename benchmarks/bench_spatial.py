@@ -36,12 +36,10 @@ reference path (``NEWTONAPF_KERNELS=numpy``); ratio = reference / compiled:
 - the box cell: one Newton iteration and one step check (issue 17 sets no target for
   these).
 
-A third table times a 1 kHz controller tick (``bench_controller.time_ticks``) of the
-iiwa14 at its home pose in a box cell placed the same way (static boxes), on both
-backends; issue 17's target for a table and 4 box fixtures is p50 <= 100 us, p99 <= 300
-us, max <= 1 ms.
+The controller's tick in the same box cell (``cell_scene``) is timed by
+``bench_controller.py``, compiled against the Python tick.
 
-Usage: ``python benchmarks/bench_spatial.py [--repeat 2000] [--ticks 2000] [--profile]``. Prints
+Usage: ``python benchmarks/bench_spatial.py [--repeat 2000] [--profile]``. Prints
 markdown tables of medians with the machine and versions; ``--profile`` adds the top
 functions of the iiwa14 Newton iteration by own time (cProfile).
 """
@@ -313,30 +311,10 @@ def cell_scene() -> dict:
     return {**base, "obstacles": entries}
 
 
-def tick_rows(ticks: int):
-    """(backend, p50, p99, max, mean active pairs) of the box cell's controller tick."""
-    from bench_controller import time_ticks
-
-    table = cell_scene()
-    velocities = np.zeros((len(table["obstacles"]), 3))
-    for backend in ("numba", "numpy"):
-        old = os.environ.get("NEWTONAPF_KERNELS")
-        os.environ["NEWTONAPF_KERNELS"] = backend
-        try:
-            r = time_ticks(table, velocities, ticks if backend == "numba" else ticks // 4)
-        finally:
-            if old is None:
-                del os.environ["NEWTONAPF_KERNELS"]
-            else:
-                os.environ["NEWTONAPF_KERNELS"] = old
-        yield backend, r
-
-
 def main(argv: list[str] | None = None) -> int:
     """Print the table (and the profile)."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeat", type=int, default=2000)
-    p.add_argument("--ticks", type=int, default=2000, help="controller ticks (compiled)")
     p.add_argument("--profile", action="store_true", help="profile the iiwa14 iteration")
     args = p.parse_args(argv)
     print(f"Machine: {machine()}, pinocchio {pin.__version__}, coal {coal.__version__}, "
@@ -361,14 +339,6 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['obstacle']} + {r['self']} | {r['joints']} | {r['rows']} | "
               f"{r['newton']:.1f} | {r['gradient']:.1f} | {r['newton'] / r['gradient']:.2f} | "
               f"{r['check']:.1f} |")
-        sys.stdout.flush()
-    print("\nController tick at 1 kHz, iiwa14 at home in a box cell (a table and 4 static "
-          f"boxes); {args.ticks} ticks compiled, {args.ticks // 4} on the reference [us]:\n")
-    print("| backend | mean active pairs | p50 | p99 | max | target |")
-    print("|---|---|---|---|---|---|")
-    for backend, r in tick_rows(args.ticks):
-        print(f"| {backend} | {r['pairs']:.1f} | {r['p50']:.1f} | {r['p99']:.1f} | "
-              f"{r['max']:.0f} | p50 <= 100, p99 <= 300, max <= 1000 |")
         sys.stdout.flush()
     if args.profile:
         problem, q = scenes["iiwa14"]
