@@ -401,8 +401,10 @@ def _moving_run(center, velocity, rate, duration, fused):
     [
         # Driven through link 2 at 3 m/s: it evades, then recovers once inside.
         ((0.4, 0.4), (-3.0, 0.0), 500.0, 0.4, ("evade", "recovery")),
-        # Slower, from further: braking is refused too late, it stops and recovers.
-        ((0.6, 0.4), (-1.5, 0.0), 200.0, 0.8, ("safe_stop", "recovery")),
+        # Slower, from further, at 200 Hz: braking cannot be proved in time, it evades
+        # (no longer stops in the circle's way) and recovers. Safe stops' limits are
+        # checked among static walls (test_a_safe_stop_commands_the_braking_profile...).
+        ((0.6, 0.4), (-1.5, 0.0), 200.0, 0.8, ("evade", "recovery")),
     ],
 )
 @TICKS

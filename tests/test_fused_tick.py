@@ -127,3 +127,29 @@ def test_an_allowed_moving_sphere_equals_too():
                          {0: ConstantVelocity(start[0], np.array([0.0, -0.6, 0.0]))})
     a, b = _both(problem, motion, scene.q0, 120, 100.0)
     _assert_same(a, b)
+
+
+def test_a_joint_held_at_its_room_equals_too():
+    # dynamic_fast's scene 0: a Panda whose fifth joint reaches its limit while spheres
+    # come in (2.8 s in). Each joint's own cut-back (otg.within_room) keeps it moving in
+    # both ticks; cutting the whole command instead had it stop 57 times, until a sphere
+    # reached it.
+    pytest.importorskip("pinocchio")
+    from newtonapf.bench.draw import draw_scene
+    from newtonapf.bench.suite import load_suite
+    from newtonapf.scene.build import scene_from_dict
+
+    suite = load_suite("suites/dynamic_fast.toml")
+    sc = scene_from_dict(draw_scene(suite.family, suite.params, suite.seed, 0).scene)
+    c = sc.control
+    a, b = _both(sc.problem, sc.motion, sc.q0, 300, c.rate,
+                 max_joint_velocity=c.max_joint_velocity,
+                 max_joint_acceleration=c.max_joint_acceleration,
+                 max_joint_jerk=c.max_joint_jerk)
+    # 300 ticks among moving spheres carry the filter's QP rounding (see _assert_same)
+    # to 1e-5 rad: the decisions, tick by tick, are what must be equal here.
+    assert a[1] == b[1]
+    for name in ("recoveries", "safe_stops", "evasions", "infeasible_ticks", "failures"):
+        assert getattr(a[2], name) == getattr(b[2], name), name
+    np.testing.assert_allclose(a[0][:, 0], b[0][:, 0], rtol=0, atol=1e-4)
+    assert a[2].safe_stops == 0

@@ -59,6 +59,20 @@ KINDS = ("nominal", "cut", "safe_stop", "evade", "recovery", "failure")
 """What a tick commanded (:attr:`TickReport.kind`)."""
 
 
+def _threatened(brake: str, last_cut: str, moving: np.ndarray) -> bool:
+    """Whether a tick whose braking is not proved safe evades instead of braking.
+
+    It evades when a moving obstacle refused the braking track or the last cut, and
+    also when braking ran out of its query budget among moving obstacles: braking is
+    then unproved while something is coming, and holding still in its way is what let
+    fast obstacles in (docs/control.md). Braking into a static obstacle, a joint limit
+    or a self pair is still braking: among static things, less motion is safer.
+    """
+    if brake == "moving" or last_cut == "moving":
+        return True
+    return brake == "budget" and bool(np.any(moving))
+
+
 @dataclass
 class Command:
     """The commanded state at the end of the tick, filled in place every tick.
@@ -369,7 +383,7 @@ class Controller:
             target = np.zeros(self.problem.nq)
             self._adopt(q, target)
             return "failure", 0, 0, target
-        target = self._filtered(q, ev, self.tracking.target(d))
+        target = self._within_room(q, self._filtered(q, ev, self.tracking.target(d)))
         checks, result = 0, TrackCheck(False, 0, "")
         for cut, s in enumerate(CUTS):
             result = self._check(q, ev, s * target, moving, speeds)
@@ -382,7 +396,7 @@ class Controller:
         stop = np.zeros_like(target)
         brake = self._check(q, ev, stop, moving, speeds)
         checks += brake.evals
-        if not brake.safe and (brake.blocker == "moving" or result.blocker == "moving"):
+        if not brake.safe and _threatened(brake.blocker, result.blocker, moving):
             self.evasions += 1
             target = self._evade(ev, speeds)
             self._adopt(q, target)
@@ -417,6 +431,22 @@ class Controller:
         up = braking_speed(room[1] - q, lim.acceleration, lim.jerk)
         down = braking_speed(q - room[0], lim.acceleration, lim.jerk)
         return -np.minimum(vmax, down), np.minimum(vmax, up)
+
+    def _within_room(self, q: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """``target`` with each joint whose track would leave its room cut back alone.
+
+        The box keeps a joint's speed within what it can brake from before its limit,
+        but not the travel of the tick that reaches that speed: a joint at its limit
+        would then make every cut of the whole command leave the room, and the arm
+        stop (:func:`newtonapf.kernels.otg.within_room`).
+        """
+        room = joint_room(self.problem)
+        out = np.array(target, dtype=float)
+        if room is not None:
+            c, lim = self.command, self.limits
+            otg.within_room(q, c.qd, c.qdd, out, lim.acceleration, lim.jerk, self.dt,
+                            room[0], room[1], out)
+        return out
 
     def _filtered(self, q: np.ndarray, ev: Evaluation, nominal: np.ndarray) -> np.ndarray:
         """The nominal target through the safety filter (or clipped into the box)."""

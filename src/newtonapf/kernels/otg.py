@@ -344,9 +344,81 @@ def extent(track, nseg, lo, hi):
         hi[i] = mx
 
 
+ROOM_BISECTIONS = 20
+"""Halvings :func:`within_room` spends on a joint whose track leaves its room (a
+fraction of the target to about 1e-6)."""
+
+
+@njit(cache=True, nogil=True)
+def _leaves(p, v, a, vt, amax, jmax, dt, lo, hi, track, nseg, p1, v1, a1, ext_lo, ext_hi):
+    """Whether one joint's track (arrays of length 1) toward ``vt`` leaves ``[lo, hi]``."""
+    tv = np.empty(1)
+    tv[0] = vt
+    build_track(p, v, a, tv, amax, jmax, dt, track, nseg, p1, v1, a1)
+    extent(track, nseg, ext_lo, ext_hi)
+    return ext_lo[0] < lo or ext_hi[0] > hi
+
+
+@njit(cache=True, nogil=True)
+def within_room(p, v, a, vt, amax, jmax, dt, lo, hi, out):
+    """Each joint's target cut back just enough that its track stays within its room.
+
+    A joint whose track toward ``vt[i]`` (one tick, then braking to rest) keeps within
+    ``[lo[i], hi[i]]`` keeps its target; one whose track leaves it gets the largest
+    fraction ``s vt[i]``, ``s`` in [0, 1] by :data:`ROOM_BISECTIONS` halvings, whose track
+    stays in (0 when even braking now leaves it: no target can help that joint). Joints
+    are independent, so one joint near its limit no longer holds back the others, as
+    cutting the whole command would.
+
+    Args:
+        p: (nq,) positions now [rad].
+        v: (nq,) velocities now [rad/s].
+        a: (nq,) accelerations now [rad/s^2].
+        vt: (nq,) target velocities [rad/s].
+        amax: (nq,) acceleration limits [rad/s^2].
+        jmax: (nq,) jerk limits [rad/s^3].
+        dt: Tick length [s].
+        lo: (nq,) lowest position a track may reach [rad].
+        hi: (nq,) highest position a track may reach [rad].
+        out: (nq,) filled with the targets [rad/s] (may be ``vt`` itself).
+
+    Returns:
+        How many joints were cut back.
+    """
+    track = np.zeros((1, TRACK_ROWS, 5))
+    nseg = np.zeros(1, dtype=np.int64)
+    p1, v1, a1 = np.empty(1), np.empty(1), np.empty(1)
+    e_lo, e_hi = np.empty(1), np.empty(1)
+    cut = 0
+    for i in range(p.shape[0]):
+        target = vt[i]
+        out[i] = target
+        pi, vi, ai = p[i:i + 1], v[i:i + 1], a[i:i + 1]
+        am, jm = amax[i:i + 1], jmax[i:i + 1]
+        if not _leaves(pi, vi, ai, target, am, jm, dt, lo[i], hi[i], track, nseg, p1, v1,
+                       a1, e_lo, e_hi):
+            continue
+        cut += 1
+        good, bad = 0.0, 1.0
+        if _leaves(pi, vi, ai, 0.0, am, jm, dt, lo[i], hi[i], track, nseg, p1, v1, a1,
+                   e_lo, e_hi):
+            out[i] = 0.0
+            continue
+        for _ in range(ROOM_BISECTIONS):
+            mid = 0.5 * (good + bad)
+            if _leaves(pi, vi, ai, mid * target, am, jm, dt, lo[i], hi[i], track, nseg, p1,
+                       v1, a1, e_lo, e_hi):
+                bad = mid
+            else:
+                good = mid
+        out[i] = good * target
+    return cut
+
+
 def kernels() -> list:
     """The njit functions of this module (for the compile notice)."""
-    return [profile, advance, step, build_track, sample, variation, peak_speed, extent]
+    return [profile, advance, step, build_track, sample, variation, peak_speed, extent,
+            within_room]
 
 
 def warm_up() -> None:
@@ -364,3 +436,4 @@ def warm_up() -> None:
     variation(track, nseg, 0.0, np.inf, q)
     peak_speed(track, nseg, 0.0, q)
     extent(track, nseg, p1, v1)
+    within_room(z, z, z, one, one, one, 0.01, -one, one, q)

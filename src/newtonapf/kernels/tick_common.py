@@ -157,6 +157,19 @@ def filter_solve(nominal, vmax, lo, hi, rows, b, nrow, nhard, cfg, lam, nlam, ou
 
 
 @njit(cache=True, nogil=True)
+def threatened(brake, last_cut, moving):
+    """As :func:`newtonapf.control.controller._threatened`, on blocker codes."""
+    if brake == BLOCK_MOVING or last_cut == BLOCK_MOVING:
+        return True
+    if brake != BLOCK_BUDGET:
+        return False
+    for o in range(moving.shape[0]):
+        if moving[o]:
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
 def outside_room(track, nseg, room_lo, room_hi):
     """Whether the track leaves the joints' room (exact: each joint's extremes)."""
     n = track.shape[0]

@@ -439,6 +439,8 @@ def tick(q, chain, base, cum, obst, pairs, fkind, fpar, flim, sc, vel, forecast,
         for k in range(n):
             v = nominal[k]
             target[k] = lo[k] if v < lo[k] else (hi[k] if v > hi[k] else v)
+    if has_room:
+        otg.within_room(q, cmd[1], cmd[2], target, amax, jmax, dt, room_lo, room_hi, target)
     track = np.zeros((n, otg.TRACK_ROWS, 5))
     nseg = np.zeros(n, dtype=np.int64)
     trial = np.empty(n)
@@ -477,7 +479,7 @@ def tick(q, chain, base, cum, obst, pairs, fkind, fpar, flim, sc, vel, forecast,
     checks += evals
     info[1] = len(tc.CUTS)
     info[2] = checks
-    if not safe and (brake == tc.BLOCK_MOVING or blocker == tc.BLOCK_MOVING):
+    if not safe and tc.threatened(brake, blocker, moving):
         top = 0.0
         for o in range(m):
             if speeds[o] > top:
