@@ -58,6 +58,7 @@ class World:
         allowed: np.ndarray | None = None, names: Sequence[str | None] | None = None,
     ) -> None:
         self.robot = robot
+        robot.mark_in_world()  # the tables below are copies: attach() refuses from now on
         self.obstacles = list(obstacles)
         self.n_obstacles = sum(o.count for o in self.obstacles)
         shape = (robot.n_links, self.n_obstacles)

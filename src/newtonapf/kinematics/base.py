@@ -124,6 +124,42 @@ class Robot(ABC):
 
     link_names: tuple[str, ...] = ()
 
+    in_world: bool = False
+    """Whether a :class:`~newtonapf.geometry.proximity.World` was built on the robot: its
+    link tables are then copied there (and into the problem, the compiled kernels and a
+    Controller's fused tick), so :meth:`attach` and :meth:`detach` refuse."""
+
+    def mark_in_world(self) -> None:
+        """Freeze the link tables (called by the World built on the robot)."""
+        self.in_world = True
+
+    def _check_unlocked(self, what: str) -> None:
+        if self.in_world:
+            raise InputError(
+                f"Robot.{what}", "the robot is already in a World, whose problem, kernels "
+                "and Controller copied its link tables; take robot.copy(), change that, and "
+                "build the World, Problem and Controller again")
+
+    def attach(self, frame: str, shape: object, pose: object = None,
+               name: str | None = None) -> str:
+        """Add a tool or held object rigid with ``frame``; see the spatial robots'.
+
+        Raises:
+            InputError: Always, here: only spatial robots
+                (:class:`~newtonapf.kinematics.pinocchio_robot.PinocchioRobot`) take
+                attachments.
+        """
+        raise InputError("Robot.attach", f"a {type(self).__name__} takes no attachments; "
+                         "they need a spatial robot (robot.type = \"urdf\" or \"chain\")")
+
+    def detach(self, name: str) -> None:
+        """Remove an attachment; see :meth:`attach`.
+
+        Raises:
+            InputError: Always, here.
+        """
+        raise InputError("Robot.detach", f"a {type(self).__name__} has no attachments")
+
     def link_name(self, i: int) -> str:
         """Name of link capsule ``i`` for messages: its model name, else ``link i+1``."""
         return self.link_names[i] if self.link_names else f"link {i + 1}"

@@ -26,6 +26,8 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 
 from newtonapf.errors import InputError, UnknownNameError
+from newtonapf.kinematics.attachments import KEY as ATTACH
+from newtonapf.kinematics.attachments import Attachment, Shape, check_pose, check_shape
 from newtonapf.kinematics.base import Robot, RobotState
 from newtonapf.validation import check_limit_order
 
@@ -320,8 +322,9 @@ class PinocchioRobot(Robot):
             frame of the model.
         allowed_pairs: Pairs of names (a geometry name such as ``"panda_link2_0"`` or a
             link name such as ``"panda_link2"``, meaning all its capsules) that may touch:
-            left out of :attr:`self_pairs`.
+            left out of :attr:`self_pairs`. An attachment's name counts as a link name.
         name: Name used in messages.
+        attached: Attachments (:meth:`attach`), their capsules after the geometries'.
 
     Attributes:
         nq: Number of joints.
@@ -333,8 +336,9 @@ class PinocchioRobot(Robot):
         self_pairs: (P, 2) capsule pairs checked for self-collision: all pairs except
             capsules on the same joint or on a parent/child joint pair, minus
             ``allowed_pairs``.
-        link_names: (L,) geometry name of each capsule.
-        link_frames: (L,) URDF link name of each capsule.
+        link_names: (L,) geometry name of each capsule (an attachment's name for its).
+        link_frames: (L,) URDF link name of each capsule (an attachment's own name for
+            its: a pattern on the link it is attached to does not match it).
         link_joint: (L,) pinocchio joint id carrying each capsule (0 = fixed base).
         ee_frame: Name of the goal frame.
         frame_names: Names valid as ``ee_frame``.
@@ -361,6 +365,7 @@ class PinocchioRobot(Robot):
         ee_frame: str | None = None,
         allowed_pairs: Iterable[tuple[str, str]] = (),
         name: str = "robot",
+        attached: Iterable[Attachment] = (),
     ) -> None:
         self.name = name
         for j in range(1, model.njoints):
@@ -396,15 +401,6 @@ class PinocchioRobot(Robot):
                     support[j, model.joints[k].idx_v] = True
         self._support = support
 
-        geoms = list(collision_model.geometryObjects)
-        caps = [_capsule_of(go) for go in geoms]
-        self._a_local = np.array([c[0] for c in caps])
-        self._b_local = np.array([c[1] for c in caps])
-        self.radii = np.array([c[2] for c in caps])
-        self.link_joint = np.array([go.parentJoint for go in geoms], dtype=int)
-        self.link_names = tuple(go.name for go in geoms)
-        self.link_frames = tuple(model.frames[go.parentFrame].name for go in geoms)
-
         self.frame_names = tuple(
             f.name for f in model.frames if f.type in (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
         )
@@ -413,22 +409,162 @@ class PinocchioRobot(Robot):
         if ee_frame not in self.frame_names:
             raise UnknownNameError("robot.ee_frame", ee_frame, self.frame_names)
         self.ee_frame = ee_frame
-        self.ee_frame_id = next(
-            i
-            for i, f in enumerate(model.frames)
-            if f.name == ee_frame and f.type in (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
-        )
+        self.ee_frame_id = self._frame_id(ee_frame)
         self.ee_joint = int(model.frames[self.ee_frame_id].parentJoint)
 
-        self.self_pairs = self._pairs(allowed_pairs)
-        self._reach = self._reach_table()
-        # (nq, L) joint k moves capsule i; (nq, nq) joint m comes after joint k on a chain.
-        self._link_support = support[self.link_joint].T.astype(float)
         self._triu = np.triu(np.ones((self.nq, self.nq)))
         self._striu = np.triu(np.ones((self.nq, self.nq)), 1)
         after = support[v_joint].T.astype(float)
         np.fill_diagonal(after, 0.0)
-        self._after = after
+        self._after = after  # (nq, nq) joint m comes after joint k on a chain
+        self._allowed_pairs = tuple(tuple(p) for p in allowed_pairs)
+        self._attached: tuple[Attachment, ...] = ()
+        for att in attached:  # each checked as attach() checks it
+            self._attached = (*self._attached, self._checked(att))
+        self._build_links()
+
+    def _frame_id(self, name: str) -> int:
+        """Index of the body or operational frame ``name`` (one of :attr:`frame_names`)."""
+        kinds = (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
+        return next(i for i, f in enumerate(self.model.frames) if f.name == name
+                    and f.type in kinds)
+
+    def _build_links(self) -> None:
+        """The link tables: one capsule per collision geometry, then per attachment."""
+        model = self.model
+        geoms = list(self.collision_model.geometryObjects)
+        caps = [_capsule_of(go) for go in geoms]
+        joints = [int(go.parentJoint) for go in geoms]
+        names = [go.name for go in geoms]
+        frames = [model.frames[go.parentFrame].name for go in geoms]
+        for att in self._attached:
+            frame = model.frames[self._frame_id(att.frame)]
+            t = np.asarray(frame.placement.homogeneous)  # T_joint_frame
+            pts, r, exact = att.points()  # in the frame
+            pts = pts @ t[:3, :3].T + t[:3, 3]  # in the parent joint's frame
+            caps.append((pts[0], pts[1], r) if exact else _fit_capsule(pts))
+            joints.append(int(frame.parentJoint))
+            names.append(att.name)
+            frames.append(att.name)  # its own link: a glob on the frame's link misses it
+        self._a_local = np.array([c[0] for c in caps], dtype=float).reshape(-1, 3)
+        self._b_local = np.array([c[1] for c in caps], dtype=float).reshape(-1, 3)
+        self.radii = np.array([c[2] for c in caps], dtype=float)
+        self.link_joint = np.array(joints, dtype=int)
+        self.link_names = tuple(names)
+        self.link_frames = tuple(frames)
+        self.self_pairs = self._pairs(self._allowed_pairs)
+        self._reach = self._reach_table()
+        # (nq, L) joint k moves capsule i.
+        self._link_support = self._support[self.link_joint].T.astype(float)
+
+    # -- attachments ---------------------------------------------------------------
+    @property
+    def attached(self) -> tuple[Attachment, ...]:
+        """The attachments, in order; their capsules follow the URDF's in link order."""
+        return self._attached
+
+    def _checked(self, att: Attachment) -> Attachment:
+        if not isinstance(att, Attachment):
+            raise InputError("robot.attached", f"must be Attachment records, got "
+                             f"{type(att).__name__}")
+        return self._attachment(att.frame, att.shape, att.T_frame_object, att.name)
+
+    def _attachment(self, frame: str, shape: Shape, pose, name: str | None) -> Attachment:
+        if not isinstance(frame, str) or frame not in self.frame_names:
+            raise UnknownNameError(f"{ATTACH}.frame", str(frame), self.frame_names)
+        shape = check_shape(shape)
+        t = check_pose(pose)
+        taken = {go.name for go in self.collision_model.geometryObjects}
+        taken |= {self.model.frames[go.parentFrame].name
+                  for go in self.collision_model.geometryObjects}
+        taken |= {a.name for a in self._attached}
+        if name is None:
+            k = len(self._attached)
+            while f"attached_{k}" in taken:
+                k += 1
+            name = f"attached_{k}"
+        if not isinstance(name, str) or not name:
+            raise InputError(f"{ATTACH}.name", f"must be a non-empty string, got {name!r}")
+        if name in taken:
+            raise InputError(f"{ATTACH}.name", f"{name!r} is already a link or capsule name "
+                             "of the robot; names must be unique")
+        return Attachment(name, frame, shape, t)
+
+    def attach(self, frame: str, shape: Shape, pose=None, name: str | None = None) -> str:
+        """Add a tool or a held object: one more link capsule, rigid with ``frame``.
+
+        The capsule rides on the frame's parent joint, at the frame's placement composed
+        with ``pose``. It takes part in obstacle pairs and in self pairs, except with the
+        capsules on its own joint and on the parent and child joints (as every capsule),
+        and those of :attr:`allowed_pairs` that name it. A sphere or capsule is exact; a
+        box is covered by the enclosing capsule the URDF boxes get (see
+        :mod:`newtonapf.kinematics.attachments`).
+
+        Attach before building a :class:`~newtonapf.geometry.proximity.World` on the
+        robot: the world, its problem, the compiled kernels and a Controller's fused tick
+        copy the link tables. On a robot already in a world this raises; take a
+        :meth:`copy`, attach to it and build the world (and Controller) again.
+
+        Args:
+            frame: A body or operational frame (one of :attr:`frame_names`).
+            shape: A :class:`~newtonapf.geometry.shapes.Sphere`, ``Capsule`` or ``Box``,
+                its coordinates in the object frame [m]; radius > 0, sides > 0.
+            pose: (4, 4) ``T_frame_object`` (or a ``pinocchio.SE3``); None: identity.
+            name: Its name (unique among link and capsule names); None: ``attached_k``.
+
+        Returns:
+            The attachment's name.
+
+        Raises:
+            UnknownNameError: ``Robot.attach.frame`` for an unknown frame (lists them).
+            InputError: On a shape, pose or name that is invalid (one line naming it),
+                or when the robot is already in a world.
+        """
+        self._check_unlocked("attach")
+        att = self._attachment(frame, shape, pose, name)
+        self._attached = (*self._attached, att)
+        try:
+            self._build_links()
+        except Exception:
+            self._attached = self._attached[:-1]
+            self._build_links()
+            raise
+        return att.name
+
+    def detach(self, name: str) -> None:
+        """Remove the attachment ``name``; the same rule as :meth:`attach` holds.
+
+        Raises:
+            UnknownNameError: ``Robot.detach.name`` for a name no attachment has.
+            InputError: When the robot is already in a world, or when
+                :attr:`allowed_pairs` names the attachment.
+        """
+        self._check_unlocked("detach")
+        names = [a.name for a in self._attached]
+        if name not in names:
+            raise UnknownNameError("Robot.detach.name", str(name), names)
+        keep = self._attached
+        self._attached = tuple(a for a in keep if a.name != name)
+        try:
+            self._build_links()
+        except Exception:
+            self._attached = keep
+            self._build_links()
+            raise
+
+    @property
+    def allowed_pairs(self) -> tuple[tuple[str, str], ...]:
+        """The allowed self-collision pairs, as given (names)."""
+        return self._allowed_pairs
+
+    def copy(self) -> PinocchioRobot:
+        """The same robot (model, goal frame, allowed pairs, attachments), in no world."""
+        out = PinocchioRobot(self.model, self.collision_model, self.ee_frame,
+                             self._allowed_pairs, self.name, self._attached)
+        for attr in ("urdf_path", "package_dirs", "locked_joints"):
+            if attr in self.__dict__:
+                setattr(out, attr, getattr(self, attr))
+        return out
 
     # -- construction helpers ------------------------------------------------------
     def _pairs(self, allowed: Iterable[tuple[str, str]]) -> np.ndarray:

@@ -155,6 +155,9 @@ PLANAR_KEYS = ("type", "links", "link_length", "base", "q0", "link_radius", "low
 
 def build_planar(t: Mapping[str, Any], key: str, directory: Path) -> BuiltRobot:
     """A :class:`PlanarChain` from a ``type = "planar"`` robot table."""
+    if isinstance(t, Mapping) and "attached" in t:
+        raise InputError(f"{key}.attached", 'needs a spatial robot (robot.type = "urdf" or '
+                         '"chain"); a planar chain takes no attachments')
     t = schema.table(
         t, key, PLANAR_KEYS, required=("links", "link_length"),
         what={"links": "an integer >= 2", "link_length": "a number or one per link [m]"},

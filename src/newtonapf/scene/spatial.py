@@ -37,6 +37,7 @@ from newtonapf.errors import InputError, UnknownNameError, keyed
 from newtonapf.fields.orientation import OrientationAttraction, quaternion_to_matrix
 from newtonapf.kinematics.base import Robot, check_link_count
 from newtonapf.scene import schema
+from newtonapf.scene.attached import build_attached
 from newtonapf.scene.build import (
     BuiltGoal,
     BuiltObstacles,
@@ -48,10 +49,11 @@ from newtonapf.scene.build import (
 
 EXTRA = "pip install 'newtonapf[spatial]'"
 
-URDF_KEYS = ("type", "model", "urdf", "package_dirs", "q0", "ee_frame", "allowed_collisions")
+URDF_KEYS = ("type", "model", "urdf", "package_dirs", "q0", "ee_frame", "allowed_collisions",
+             "attached")
 CHAIN_KEYS = (
     "type", "links", "link_length", "link_radius", "base", "base_orientation", "joint_limit",
-    "q0", "ee_frame",
+    "q0", "ee_frame", "attached",
 )
 GOAL_KEYS = ("frame", "position", "orientation", "tolerance", "orientation_tolerance", "k_ori")
 CHAIN_DEFAULTS = {"link_length": 0.1, "link_radius": 0.02}
@@ -150,7 +152,7 @@ def _rewrap(robot: Any, frame: str, allowed: tuple[tuple[str, str], ...]) -> Any
     pr = importlib.import_module("newtonapf.kinematics.pinocchio_robot")
     out = pr.PinocchioRobot(
         robot.model, robot.collision_model, ee_frame=frame, allowed_pairs=allowed,
-        name=robot.name,
+        name=robot.name, attached=robot.attached,
     )
     if hasattr(robot, "locked_joints"):  # example-robot-data models
         out.locked_joints = robot.locked_joints
@@ -241,6 +243,7 @@ def _build_urdf(t: Mapping[str, Any], key: str, directory: Path, source: str) ->
         config["package_dirs"] = dirs
     if ee is not None and ee not in robot.frame_names:
         raise UnknownNameError(f"{key}.ee_frame", ee, robot.frame_names)
+    attached_cfg = build_attached(t.get("attached", []), robot, f"{key}.attached")
     _check_names(extra, robot, f"{key}.allowed_collisions")
     allowed = (*defaults, *extra)
     if extra or (ee is not None and ee != robot.ee_frame):
@@ -251,7 +254,7 @@ def _build_urdf(t: Mapping[str, Any], key: str, directory: Path, source: str) ->
     q0 = _q0(q0_spec, robot, f"{key}.q0", named)
     config.update({
         "q0": q0_spec if isinstance(q0_spec, str) else q0.tolist(), "ee_frame": robot.ee_frame,
-        "allowed_collisions": [list(p) for p in extra],
+        "allowed_collisions": [list(p) for p in extra], "attached": attached_cfg,
     })
     return BuiltRobot(robot, q0, config, default_obstacle="sphere",
                       goal=_goal_builder(robot, allowed),
@@ -279,6 +282,7 @@ def build_chain(t: Mapping[str, Any], key: str, directory: Path) -> BuiltRobot:
     # spatial_chain checks the ranges and the radius against the length.
     with keyed({"robot": key, "robot.R_world_base": f"{key}.base_orientation"}):
         robot = chain.spatial_chain(n, length, radius, base, rot, joint_limit=limit)
+    attached_cfg = build_attached(t.get("attached", []), robot, f"{key}.attached")
     ee = t.get("ee_frame")
     if ee is not None:
         ee = _string(ee, f"{key}.ee_frame")
@@ -291,6 +295,7 @@ def build_chain(t: Mapping[str, Any], key: str, directory: Path) -> BuiltRobot:
         "type": "chain", "links": n, "link_length": length, "link_radius": radius,
         "base": base, "base_orientation": base_q, "joint_limit": limit,
         "q0": q0_spec if isinstance(q0_spec, str) else q0.tolist(), "ee_frame": robot.ee_frame,
+        "attached": attached_cfg,
     }
     return BuiltRobot(robot, q0, config, default_obstacle="sphere", goal=_goal_builder(robot, ()))
 
