@@ -11,9 +11,12 @@ from __future__ import annotations
 
 import copy
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
+import tomllib
 
 from brute import point_segment_distance
 from newtonapf import solve
@@ -343,3 +346,33 @@ def test_robot_attach_checks_its_arguments(args, field):
     assert robot.n_links == before
     with pytest.raises(UnknownNameError, match="Robot.detach.name"):
         robot.detach("nothing")
+
+
+# ---------------------------------------------------------------- the docs' example
+
+
+def _docs_example(name: str) -> dict:
+    text = (Path(__file__).resolve().parents[1] / "docs" / "scenes.md").read_text()
+    m = re.search(rf"<!-- example: {name} -->\n```toml\n(.*?)```", text, re.S)
+    assert m, f"docs/scenes.md has no example {name}"
+    return tomllib.loads(m.group(1))
+
+
+def test_the_docs_held_box_example_plans_and_its_claims_hold():
+    d = _docs_example("panda_held_box")
+    scene = scene_from_dict(d)
+    robot = scene.problem.robot
+    assert robot.link_names[-2:] == ("suction", "held_box")
+    assert robot.radii[-1] == pytest.approx(math.hypot(0.03, 0.03), rel=1e-6)
+    for i in (robot.n_links - 2, robot.n_links - 1):
+        partners = {robot.link_frames[int(b if a == i else a)]
+                    for a, b in robot.self_pairs if i in (a, b)}
+        assert partners == {f"panda_link{k}" for k in range(6)}
+    res = solve(scene.problem, scene.q0, scene.settings)
+    assert res.converged
+    # The goal that puts the cover within rho1 of the table stops short of it.
+    d["goal"]["position"] = [0.55, 0.0, 0.45]
+    low = scene_from_dict(d)
+    res = solve(low.problem, low.q0, low.settings)
+    assert not res.converged and res.clearance_links.min() > 0.0
+    assert closest_approach(res, low.problem)[0].clearance > 0.0

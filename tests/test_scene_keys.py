@@ -45,6 +45,12 @@ IIWA_FILE = {"robot": {"type": "urdf", "urdf": urdf_path("iiwa14"), "q0": "middl
              "goal": {"position": [0.4, 0.0, 0.6]}}
 ALLOWED = {**PLANAR, "obstacles": [{"center": [1.0, 1.0], "radius": 0.1, "name": "post"}],
            "allowed": [{"link": "link 3", "obstacle": 0}]}
+ATTACHED = {  # one attachment of each shape type, on the chain's tip
+    "sphere": {"type": "sphere", "frame": "tip", "radius": 0.02},
+    "capsule": {"type": "capsule", "frame": "tip", "a": [0, 0, 0], "b": [0.1, 0, 0],
+                "radius": 0.02},
+    "box": {"type": "box", "frame": "tip", "size": [0.1, 0.04, 0.02]},
+}
 BASES = {"planar": PLANAR, "limited": LIMITED, "chain": CHAIN, "iiwa": IIWA,
          "iiwa_file": IIWA_FILE, "allowed": ALLOWED}
 
@@ -154,6 +160,9 @@ TABLES: dict[str, Callable[[], set[str]]] = {
     "solver.damping": lambda: accepted(PLANAR, ("solver", "damping")),
     "control": lambda: accepted(PLANAR, ("control",)),
     "allowed": lambda: accepted(ALLOWED, ("allowed", 0)),
+    "robot.attached": lambda: set().union(*(
+        accepted(_merge(CHAIN, {"robot": {"attached": [entry]}}), ("robot", "attached", 0))
+        for entry in ATTACHED.values())),
 }
 """Every table the loader reads, but the robot and obstacle types (probed per type)."""
 
@@ -296,6 +305,38 @@ EXAMPLES: dict[tuple[str, ...], tuple[str, Patch, Check]] = {
     ("robot.urdf", "allowed_collisions"): (
         "iiwa", {"robot": {"allowed_collisions": [["iiwa_link_1", "iiwa_link_3"]]}},
         lambda s: s.config["robot"]["allowed_collisions"] == [["iiwa_link_1", "iiwa_link_3"]]),
+    ("robot.urdf", "attached"): (
+        "iiwa", {"robot": {"attached": [{"type": "sphere", "frame": "iiwa_link_ee",
+                                         "radius": 0.03}]}},
+        lambda s: s.problem.robot.link_names[-1] == "attached_0"),
+    ("robot.chain", "attached"): ("chain", {"robot": {"attached": [ATTACHED["sphere"]]}},
+                                  lambda s: s.problem.robot.link_names[-1] == "attached_0"),
+    ("robot.attached", "frame"): (
+        "chain", {"robot": {"attached": [{**ATTACHED["sphere"], "frame": "link_2"}]}},
+        lambda s: s.problem.robot.link_joint[-1] == 2),
+    ("robot.attached", "type"): ("chain", {"robot": {"attached": [ATTACHED["capsule"]]}},
+                                 lambda s: s.config["robot"]["attached"][0]["type"] == "capsule"),
+    ("robot.attached", "name"): (
+        "chain", {"robot": {"attached": [{**ATTACHED["sphere"], "name": "tool"}]}},
+        lambda s: s.problem.robot.link_names[-1] == "tool"),
+    ("robot.attached", "position"): (
+        "chain", {"robot": {"attached": [{**ATTACHED["sphere"], "position": [0.05, 0, 0]}]}},
+        lambda s: _attached_at(s, [0.05, 0.0, 0.0], [0.05, 0.0, 0.0])),
+    ("robot.attached", "orientation"): (
+        "chain", {"robot": {"attached": [{**ATTACHED["capsule"],
+                                          "orientation": [0.7071068, 0, -0.7071068, 0]}]}},
+        lambda s: _attached_at(s, [0.0, 0.0, 0.0], [0.0, 0.0, 0.1])),
+    ("robot.attached", "radius"): ("chain", {"robot": {"attached": [ATTACHED["sphere"]]}},
+                                   lambda s: s.problem.robot.radii[-1] == 0.02
+                                   and s.problem.robot.n_links == 5),
+    ("robot.attached", "a"): (
+        "chain", {"robot": {"attached": [{**ATTACHED["capsule"], "a": [0.02, 0, 0]}]}},
+        lambda s: _attached_at(s, [0.02, 0.0, 0.0], [0.1, 0.0, 0.0])),
+    ("robot.attached", "b"): ("chain", {"robot": {"attached": [ATTACHED["capsule"]]}},
+                              lambda s: _attached_at(s, [0.0, 0.0, 0.0], [0.1, 0.0, 0.0])),
+    ("robot.attached", "size"): ("chain", {"robot": {"attached": [ATTACHED["box"]]}},
+                                 lambda s: np.isclose(s.problem.robot.radii[-1],
+                                                      np.hypot(0.02, 0.01))),
     ("robot.chain", "type"): ("chain", {}, lambda s: s.problem.robot.dim == 3),
     ("robot.chain", "links"): ("chain", {"robot": {"links": 5}}, lambda s: s.problem.nq == 5),
     ("robot.chain", "link_length"): ("chain", {"robot": {"link_length": 0.15}},
@@ -510,6 +551,14 @@ EXAMPLES: dict[tuple[str, ...], tuple[str, Patch, Check]] = {
         lambda s: s.controller().fallback.stall_time == 0.5),
 }
 """(table, key) -> (base scene, the keys to add, a check that the key took effect)."""
+
+
+def _attached_at(scene: Scene, a: list[float], b: list[float]) -> bool:
+    """Whether the last capsule's axis runs from ``a`` to ``b`` in the goal frame [m]."""
+    robot = scene.problem.robot
+    s = robot.state(scene.q0)
+    ends = [s.R_world_ee.T @ (p[-1] - s.p_world_ee) for p in (s.seg_a, s.seg_b)]
+    return robot.n_links == 5 and bool(np.allclose(ends, [a, b], atol=1e-6))
 
 
 def _moved(scene: Scene, t: float, where: list[float]) -> bool:
