@@ -119,7 +119,7 @@ def test_minimal_urdf_scene_fills_every_default() -> None:
     c = scene.config
     assert c["robot"] == {
         "type": "urdf", "model": "iiwa14", "q0": "home", "ee_frame": "iiwa_link_ee",
-        "allowed_collisions": [],
+        "allowed_collisions": [], "attached": [],
     }
     assert c["goal"] == {
         "frame": "iiwa_link_ee", "position": [0.5, 0.2, 0.6], "tolerance": 0.01,
@@ -308,7 +308,7 @@ def test_chain_defaults_and_geometry() -> None:
     assert c == {
         "type": "chain", "links": 6, "link_length": 0.1, "link_radius": 0.02,
         "base": [0.0, 0.0, 0.0], "base_orientation": [1.0, 0.0, 0.0, 0.0],
-        "joint_limit": None, "q0": "straight", "ee_frame": "tip",
+        "joint_limit": None, "q0": "straight", "ee_frame": "tip", "attached": [],
     }
     robot = scene.problem.robot
     assert robot.nq == 6 and not robot.has_limits
