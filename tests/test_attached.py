@@ -376,3 +376,24 @@ def test_the_docs_held_box_example_plans_and_its_claims_hold():
     res = solve(low.problem, low.q0, low.settings)
     assert not res.converged and res.clearance_links.min() > 0.0
     assert closest_approach(res, low.problem)[0].clearance > 0.0
+
+
+def test_the_compiled_kernels_agree_with_the_reference_path_on_an_attached_robot(monkeypatch):
+    from test_kernels_spatial import compare, make_problem, twins
+
+    rng = np.random.default_rng(8)
+    robot = load_robot("panda")
+    robot.attach("panda_hand_tcp", Box([0.0, 0.0, 0.1], [0.02, 0.03, 0.1], np.eye(3)),
+                 _random_pose(rng), name="held")
+    robot.attach("panda_link4", Sphere([0.05, 0.0, 0.0], 0.04), name="pad")
+    q0 = np.array([0.2, -0.3, 0.1, -2.0, 0.1, 1.8, 0.6])
+    fast, ref = twins(make_problem(robot, q0, rng), monkeypatch)
+    held = robot.link_names.index("held")
+    rows = 0
+    for _ in range(6):
+        q = q0 + rng.normal(scale=0.1, size=robot.nq)
+        rows += compare(fast, ref, q)
+        # The attachment is one of the compiled clearances, as the reference computes it.
+        np.testing.assert_allclose(fast.evaluate(q).clearance.links[held],
+                                   ref.evaluate(q).clearance.links[held], atol=1e-13)
+    assert rows > 0
