@@ -161,6 +161,14 @@ def test_allowed_globs_name_the_attachment_and_the_link_it_rides_on_does_not():
     scene = scene_from_dict({**base, "allowed": [{"link": "panda_hand", "obstacle": 0}]})
     allowed = [names[k] for k in np.flatnonzero(scene.problem.world.allowed[:, 0])]
     assert allowed == ["panda_hand_0", "panda_hand_1"]
+    # robot.allowed_collisions names it too.
+    pairs = {tuple(p) for p in scene.problem.robot.self_pairs.tolist()}
+    ball, link5 = names.index("ball"), names.index("panda_link5_0")
+    assert (link5, ball) in pairs
+    robot = {**base["robot"], "allowed_collisions": [["ball", "panda_link5"]]}
+    scene = scene_from_dict({**base, "robot": robot})
+    assert (link5, ball) not in {tuple(p) for p in scene.problem.robot.self_pairs.tolist()}
+    assert scene.config["robot"]["allowed_collisions"] == [["ball", "panda_link5"]]
 
 
 # ---------------------------------------------------------------- a held box, kept clear

@@ -6,10 +6,11 @@ are imported on first use.
 
 from typing import Any
 
+from newtonapf.kinematics.attachments import Attachment
 from newtonapf.kinematics.base import OrientedState, Robot, RobotState
 from newtonapf.kinematics.planar import PlanarChain
 
-__all__ = ["OrientedState", "PinocchioRobot", "PlanarChain", "Robot", "RobotState",
+__all__ = ["Attachment", "OrientedState", "PinocchioRobot", "PlanarChain", "Robot", "RobotState",
            "spatial_chain"]
 
 
