@@ -268,6 +268,10 @@ def test_attaching_to_a_robot_in_a_world_is_refused_and_a_copy_takes_it():
     again = scene_from_dict({"robot": scene.config["robot"], "goal": goal})
     assert again.problem.robot.link_names == robot.link_names
     np.testing.assert_array_equal(again.problem.robot.radii, robot.radii)
+    # And so does a fresh problem (the controller's fallback plans in those).
+    fresh = scene.fresh_problem()
+    assert fresh.robot.link_names == robot.link_names and fresh.robot is not robot
+    np.testing.assert_array_equal(fresh.robot.self_pairs, robot.self_pairs)
 
 
 def test_the_goal_frame_moved_by_the_scene_keeps_the_attachments():

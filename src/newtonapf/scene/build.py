@@ -473,8 +473,10 @@ class Scene:
 
     def fresh_problem(self) -> Problem:
         """A new problem of this scene, sharing nothing with :attr:`problem` (t = 0)."""
-        table = {k: v for k, v in self.config.items() if k != "control"}
-        return scene_from_dict(copy.deepcopy(table), self.name, self.path).problem
+        table = copy.deepcopy({k: v for k, v in self.config.items() if k != "control"})
+        # The validated goal holds None for the keys a spatial goal left out.
+        table["goal"] = {k: v for k, v in table["goal"].items() if v is not None}
+        return scene_from_dict(table, self.name, self.path).problem
 
     def with_overrides(
         self, method: str | None = None, step: str | None = None, **solver_kw: Any
