@@ -197,10 +197,15 @@ def _rod_scene(attached: bool, control: dict | None = None):
     return scene_from_dict(d), post
 
 
+def _dense(qs: np.ndarray) -> list[np.ndarray]:
+    """The straight joint path through the rows of ``qs``, 20 samples a step."""
+    return [qa + t * (qb - qa) for qa, qb in zip(qs[:-1], qs[1:], strict=True)
+            for t in np.linspace(0.0, 1.0, 21)] or list(qs)
+
+
 def _rod_distance(robot: PinocchioRobot, qs: np.ndarray, post: np.ndarray) -> float:
     """Least exact distance from the post's surface to the held box along the joint path."""
-    dense = [qa + t * (qb - qa) for qa, qb in zip(qs[:-1], qs[1:], strict=True)
-             for t in np.linspace(0.0, 1.0, 21)] or list(qs)
+    dense = _dense(qs)
     data = robot.model.createData()
     fid = robot.model.getFrameId("panda_hand_tcp")
     best = math.inf
@@ -409,3 +414,27 @@ def test_the_compiled_kernels_agree_with_the_reference_path_on_an_attached_robot
         np.testing.assert_allclose(fast.evaluate(q).clearance.links[held],
                                    ref.evaluate(q).clearance.links[held], atol=1e-13)
     assert rows > 0
+
+
+def test_mujoco_physics_carries_the_attachment_and_sees_its_contacts():
+    mujoco = pytest.importorskip("mujoco")
+    from newtonapf.control.physics import MujocoPlant
+
+    plain, post = _rod_scene(attached=False)
+    bare = solve(plain.problem, plain.q0, plain.settings)
+    robot = load_robot("panda")
+    # The bare run's configuration where the rod would be deepest in the post.
+    q = min(_dense(bare.q), key=lambda qq: _rod_distance(robot, qq[None], post))
+    assert _rod_distance(robot, q[None], post) < 0.0
+    held, _ = _rod_scene(attached=True)
+    plant = MujocoPlant(held.problem, 100.0)
+    plant.reset(q)
+    m, d = plant.model, plant.data
+    mujoco.mj_forward(m, d)
+    gid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "rod")
+    assert gid >= 0
+    s = held.problem.robot.state(q)
+    i = held.problem.robot.link_names.index("rod")
+    np.testing.assert_allclose(d.geom_xpos[gid], 0.5 * (s.seg_a[i] + s.seg_b[i]), atol=1e-9)
+    touching = {int(g) for c in d.contact[:d.ncon] for g in (c.geom1, c.geom2)}
+    assert gid in touching

@@ -5,7 +5,9 @@
 
 - the robot is its URDF loaded by MuJoCo as it is, its collision meshes resolved from
   the robot's packages, and a mesh MuJoCo cannot load replaced by newtonapf's own
-  capsule of it (:mod:`newtonapf.control.mujoco_urdf`). A link with an ``<inertial>``
+  capsule of it (:mod:`newtonapf.control.mujoco_urdf`); the robot's attachments
+  (``Robot.attach``, ``[[robot.attached]]``) are added as their capsules, on the body of
+  the joint that carries them. A link with an ``<inertial>``
   keeps it; the shipped URDFs have none, and MuJoCo derives each link's mass and inertia
   from its collision geoms at 1000 kg/m^3 (``inertiafromgeom``);
 - gravity is compensated by MuJoCo's own ``gravcomp`` on every robot body;
@@ -174,6 +176,7 @@ class MujocoPlant:
         spec.compiler.discardvisual = False
         names = list(robot.model.names[1:])
         _add_fallback_capsules(spec, robot, prepared.fallbacks)
+        _add_link_capsules(spec, robot, [a.name for a in getattr(robot, "attached", ())])
         robot_geoms = [g.name for g in spec.geoms]
         for g in spec.geoms:
             g.contype = 0
@@ -396,12 +399,22 @@ def _add_fallback_capsules(spec, robot, fallbacks: tuple[Fallback, ...]) -> None
     carries it: MuJoCo's body of that joint (the world body for the fixed base), whose
     frame is pinocchio's joint frame.
     """
-    if not fallbacks:
+    _add_link_capsules(spec, robot, [fb.geometry for fb in fallbacks])
+
+
+def _add_link_capsules(spec, robot, geometries: list[str]) -> None:
+    """Add the robot's capsules of these names (``robot.link_names``) as MuJoCo geoms.
+
+    For the fallbacks of unloadable meshes and for the robot's attachments
+    (:meth:`~newtonapf.kinematics.pinocchio_robot.PinocchioRobot.attach`), which the URDF
+    does not have: they then collide in MuJoCo, and weigh as a link's geoms do.
+    """
+    if not geometries:
         return
     state = robot.state(np.zeros(robot.nq))
     bodies = {j.name: j.parent for j in spec.joints}
-    for fb in fallbacks:
-        i = robot.link_names.index(fb.geometry)
+    for geometry in geometries:
+        i = robot.link_names.index(geometry)
         jid = int(robot.link_joint[i])
         T = state.T_world_joint[jid]
         rot, org = T[:3, :3], T[:3, 3]
@@ -410,10 +423,10 @@ def _add_fallback_capsules(spec, robot, fallbacks: tuple[Fallback, ...]) -> None
         radius = max(float(robot.radii[i]), 1e-9)
         half = 0.5 * float(np.linalg.norm(b - a))
         if half > 1e-12:  # fromto would refuse a short one: the axis as a frame instead
-            body.add_geom(name=fb.geometry, type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            body.add_geom(name=geometry, type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                           size=[radius, half, 0.0], pos=0.5 * (a + b), quat=_z_quat(b - a))
         else:
-            body.add_geom(name=fb.geometry, type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            body.add_geom(name=geometry, type=mujoco.mjtGeom.mjGEOM_SPHERE,
                           size=[radius, 0.0, 0.0], pos=a)
 
 
