@@ -11,6 +11,9 @@ attached to the geometry's parent joint:
 - a box, mesh or convex body is covered by a fitted capsule that encloses all of its
   vertices (axis along their principal direction). It is conservative, not tight.
 
+An attachment (:meth:`PinocchioRobot.attach`, :mod:`newtonapf.kinematics.attachments`)
+is one more capsule, on the parent joint of its frame, read the same way.
+
 Frames. ``T_world_joint`` are pinocchio's ``data.oMi``; joint Jacobians are taken in
 ``LOCAL_WORLD_ALIGNED`` (origin at the joint, axes of the world). Every point Jacobian
 is one of those shifted to the point, ``J_p = J_v - skew(p - o_j) J_w``.
@@ -315,6 +318,9 @@ class PinocchioState(RobotState):
 class PinocchioRobot(Robot):
     """A spatial robot: a pinocchio model with one capsule per collision geometry.
 
+    Tools and held objects that the URDF does not have are added by :meth:`attach`:
+    one more capsule each, after the geometries'.
+
     Args:
         model: pinocchio ``Model`` whose joints are all revolute (fixed joints are frames).
         collision_model: pinocchio ``GeometryModel`` of the collision geometries.
@@ -341,7 +347,8 @@ class PinocchioRobot(Robot):
             its: a pattern on the link it is attached to does not match it).
         link_joint: (L,) pinocchio joint id carrying each capsule (0 = fixed base).
         ee_frame: Name of the goal frame.
-        frame_names: Names valid as ``ee_frame``.
+        frame_names: Names valid as ``ee_frame`` (and as an attachment's frame).
+        attached: The attachments (:meth:`attach`), their capsules last in link order.
 
     Raises:
         InputError: On a joint that is not revolute or fixed, on a robot without
