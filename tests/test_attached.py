@@ -97,20 +97,23 @@ def test_the_point_jacobian_of_an_attached_capsule_is_the_derivative_of_its_poin
         assert np.abs(jac).max() > 0.1  # the tool moves with the arm
 
 
-def test_a_box_is_covered_by_the_capsule_along_its_longest_axis():
+@pytest.mark.parametrize("half", [[0.03, 0.15, 0.05], [0.1, 0.1, 0.01], [0.04, 0.04, 0.04]],
+                         ids=["bar", "plate", "cube"])
+def test_a_box_is_covered_by_the_capsule_along_its_longest_axis(half):
     rng = np.random.default_rng(5)
     robot = load_robot("panda")
     i = robot.n_links
-    half = np.array([0.03, 0.15, 0.05])
+    half = np.array(half)
+    h = np.sort(half)
     rot = pin.Quaternion(*(lambda v: v / np.linalg.norm(v))(rng.normal(size=4))).matrix()
     box = Box([0.0, 0.01, 0.1], half, rot)
     pose = _random_pose(rng)
     robot.attach("panda_hand_tcp", box, pose, name="held")
     # The documented inflation: radius sqrt(h2^2 + h3^2), the axis the longest side.
-    assert robot.radii[i] == pytest.approx(math.hypot(0.05, 0.03), rel=1e-6)
+    assert robot.radii[i] == pytest.approx(math.hypot(h[0], h[1]), rel=1e-6)
     q = robot.random_configuration(rng)
     s = robot.state(q)
-    assert np.linalg.norm(s.seg_b[i] - s.seg_a[i]) == pytest.approx(0.3, rel=1e-6)
+    assert np.linalg.norm(s.seg_b[i] - s.seg_a[i]) == pytest.approx(2 * h[2], rel=1e-6)
     t = _frame_pose(robot, q, "panda_hand_tcp") @ pose
     local = rng.uniform(-1, 1, (2000, 3))
     local[:8] = [[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]

@@ -5,10 +5,11 @@ An :class:`Attachment` is a shape (a :class:`~newtonapf.geometry.shapes.Sphere`,
 whose coordinates are in an object frame, placed at ``T_frame_object`` in a robot
 frame. A spatial robot (:meth:`~newtonapf.kinematics.pinocchio_robot.PinocchioRobot.attach`)
 turns it into one more link capsule on the frame's parent joint: a sphere or a capsule
-exactly, a box by the enclosing capsule the URDF boxes get (its longest axis, radius
-``sqrt(h2^2 + h3^2)`` for half sides ``h1 >= h2 >= h3``, reaching that radius beyond
-each end face). This module checks the inputs and gives the shape's points in the
-object's frame; it needs neither pinocchio nor coal.
+exactly, a box conservatively, as the URDF's boxes are, by an enclosing capsule: along
+its longest side, radius ``sqrt(h2^2 + h3^2)`` for half sides ``h1 >= h2 >= h3``,
+reaching that radius beyond each end face (:meth:`Attachment.capsule`). This module
+checks the inputs and gives the capsule in the robot frame; it needs neither pinocchio
+nor coal.
 """
 
 from __future__ import annotations
@@ -46,26 +47,29 @@ class Attachment:
     shape: Shape
     T_frame_object: np.ndarray
 
-    def points(self) -> tuple[np.ndarray, float, bool]:
-        """The shape in the frame ``frame``: ``(points, radius, exact)``.
+    def capsule(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """The capsule in the frame ``frame``: ``(a, b, radius)``, (3,), (3,) [m], [m].
 
-        Returns:
-            ``(P, r, exact)``: for a sphere or capsule, (2, 3) axis ends and its radius
-            [m] (``exact`` True); for a box, (8, 3) vertices and 0 (``exact`` False: a
-            capsule enclosing them is fitted).
+        A sphere is a capsule of zero length and a capsule is itself. A box of half
+        sides ``h`` is covered by the capsule along its longest side (the first of equal
+        ones): the segment joins the centres of the two end faces, and the radius
+        ``sqrt(|h|^2 - h_max^2)`` reaches every edge along that side, so the cover holds
+        the box and reaches that radius beyond each end face.
         """
         rot, tr = self.T_frame_object[:3, :3], self.T_frame_object[:3, 3]
         s = self.shape
         if isinstance(s, Sphere):
-            local, r, exact = np.stack((s.center, s.center)), s.radius, True
+            a, b, r = s.center, s.center, s.radius
         elif isinstance(s, Capsule):
-            local, r, exact = np.stack((s.a, s.b)), s.radius, True
+            a, b, r = s.a, s.b, s.radius
         else:
-            signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)],
-                             dtype=float)
-            local = s.center + (signs * s.half_extents) @ s.rotation.T
-            r, exact = 0.0, False
-        return local @ rot.T + tr, float(r), exact
+            h = s.half_extents
+            k = int(np.argmax(h))
+            axis = h[k] * s.rotation[:, k]
+            a, b = s.center - axis, s.center + axis
+            r = math.sqrt(max(float(h @ h) - float(h[k]) ** 2, 0.0))
+            r += 1e-9 * max(1.0, r)  # a hair of slack: the cover never smaller than the box
+        return rot @ a + tr, rot @ b + tr, float(r)
 
 
 def _finite(x: Any, shape: tuple[int, ...], key: str, unit: str = "") -> np.ndarray:

@@ -447,9 +447,8 @@ class PinocchioRobot(Robot):
         for att in self._attached:
             frame = model.frames[self._frame_id(att.frame)]
             t = np.asarray(frame.placement.homogeneous)  # T_joint_frame
-            pts, r, exact = att.points()  # in the frame
-            pts = pts @ t[:3, :3].T + t[:3, 3]  # in the parent joint's frame
-            caps.append((pts[0], pts[1], r) if exact else _fit_capsule(pts))
+            a, b, r = att.capsule()  # in the frame
+            caps.append((t[:3, :3] @ a + t[:3, 3], t[:3, :3] @ b + t[:3, 3], r))
             joints.append(int(frame.parentJoint))
             names.append(att.name)
             frames.append(att.name)  # its own link: a glob on the frame's link misses it
@@ -504,7 +503,7 @@ class PinocchioRobot(Robot):
         with ``pose``. It takes part in obstacle pairs and in self pairs, except with the
         capsules on its own joint and on the parent and child joints (as every capsule),
         and those of :attr:`allowed_pairs` that name it. A sphere or capsule is exact; a
-        box is covered by the enclosing capsule the URDF boxes get (see
+        box is covered conservatively by an enclosing capsule, as the URDF boxes are (see
         :mod:`newtonapf.kinematics.attachments`).
 
         Attach before building a :class:`~newtonapf.geometry.proximity.World` on the
