@@ -252,6 +252,17 @@ def test_the_controller_keeps_a_held_box_clear_on_its_compiled_tick():
     assert dist < scene.config["field"]["rho1"]
 
 
+def test_a_goal_that_puts_a_held_ball_inside_an_obstacle_is_refused_naming_it():
+    from newtonapf.errors import UnreachableGoalError
+
+    d = {"robot": {"type": "urdf", "model": "panda"}, "goal": {"position": [0.5, -0.3, 0.4]},
+         "obstacles": [{"type": "sphere", "center": [0.5, -0.3, 0.285], "radius": 0.05}]}
+    scene_from_dict(d)  # the hand alone may go there: 6.5 cm above the sphere
+    d["robot"]["attached"] = [{**BALL, "radius": 0.05, "name": "ball"}]
+    with pytest.raises(UnreachableGoalError, match="ball \\(radius 0.05 m\\) would be inside"):
+        scene_from_dict(d)
+
+
 # ---------------------------------------------------------------- run time and round trips
 
 
