@@ -155,6 +155,9 @@ PLANAR_KEYS = ("type", "links", "link_length", "base", "q0", "link_radius", "low
 
 def build_planar(t: Mapping[str, Any], key: str, directory: Path) -> BuiltRobot:
     """A :class:`PlanarChain` from a ``type = "planar"`` robot table."""
+    if isinstance(t, Mapping) and "attached" in t:
+        raise InputError(f"{key}.attached", 'needs a spatial robot (robot.type = "urdf" or '
+                         '"chain"); a planar chain takes no attachments')
     t = schema.table(
         t, key, PLANAR_KEYS, required=("links", "link_length"),
         what={"links": "an integer >= 2", "link_length": "a number or one per link [m]"},
@@ -470,8 +473,10 @@ class Scene:
 
     def fresh_problem(self) -> Problem:
         """A new problem of this scene, sharing nothing with :attr:`problem` (t = 0)."""
-        table = {k: v for k, v in self.config.items() if k != "control"}
-        return scene_from_dict(copy.deepcopy(table), self.name, self.path).problem
+        table = copy.deepcopy({k: v for k, v in self.config.items() if k != "control"})
+        # The validated goal holds None for the keys a spatial goal left out.
+        table["goal"] = {k: v for k, v in table["goal"].items() if v is not None}
+        return scene_from_dict(table, self.name, self.path).problem
 
     def with_overrides(
         self, method: str | None = None, step: str | None = None, **solver_kw: Any
