@@ -1,9 +1,11 @@
-"""Two rules of the tick's cut-back: each joint's room, and braking that cannot be proved.
+"""Three rules of the tick near joint limits and fast obstacles.
 
 - A joint whose track would leave its room (one tick toward the target, then braking
   to rest) has its own target cut back, by bisection, so that one joint near its limit
   does not make every cut of the whole command fail and the arm stop
-  (:func:`newtonapf.kernels.otg.within_room`).
+  (:func:`newtonapf.kernels.otg.within_room`), and no cut-back ends on the room's edge.
+- A joint within ``HOLD_GAP`` of its room's edge that the direction pushes out is held,
+  and the direction solved for the others.
 - When no cut is proved safe and braking runs out of its query budget while an obstacle
   is moving, the tick evades instead of braking in the obstacle's way; among static
   obstacles it still brakes.
@@ -17,7 +19,7 @@ import numpy as np
 import pytest
 
 from conftest import build_problem
-from newtonapf.control import Controller
+from newtonapf.control import Controller, controller
 from newtonapf.kernels import otg
 from newtonapf.kinematics import PlanarChain
 
@@ -52,7 +54,10 @@ def test_within_room_keeps_each_track_in_its_room_and_cuts_no_more_than_needed()
         a = np.zeros(n)
         vt = side * rng.uniform(-0.5, 2.0, n)
         out = np.empty(n)
-        cut = otg.within_room(p, v, a, vt, amax, jmax, dt, lo, hi, out)
+        gap = rng.choice([0.0, 1e-3])
+        cut = otg.within_room(p, v, a, vt, amax, jmax, dt, lo, hi, gap, out)
+        # the room it keeps: gap from each end, or as far as the joint already is
+        lo, hi = np.minimum(lo + gap, p), np.maximum(hi - gap, p)
         changed = 0
         for i in range(n):
             e_lo, e_hi = _extent(p[i], v[i], a[i], vt[i], amax[i], jmax[i], dt)
@@ -78,11 +83,11 @@ def test_within_room_keeps_each_track_in_its_room_and_cuts_no_more_than_needed()
     assert cut_seen > 20 and kept_seen > 100
 
 
-def _at_limit():
-    """A 4-link chain with joint 3 1e-4 rad below its upper limit, pulled further up."""
+def _near_limit():
+    """A 4-link chain with joint 3 4 mrad below its upper limit, pulled further up."""
     upper = np.array([2.0, 2.0, 0.3, 2.0])
     chain = PlanarChain(0.25, n_links=4, lower=np.full(4, -2.0), upper=upper)
-    q0 = np.array([np.pi / 2, 0.0, upper[2] - 1e-4, 0.0])
+    q0 = np.array([np.pi / 2, 0.0, upper[2] - 4e-3, 0.0])
     with pytest.warns(UserWarning, match="JointLimitRepulsion"):
         sc = build_problem(chain, np.array([[3.0, 3.0]]), R, np.array([-0.6, 0.6]), q0,
                            rho0=RHO0, self_collision=False, profile="paper_c2")
@@ -90,26 +95,49 @@ def _at_limit():
 
 
 @TICKS
-def test_a_joint_at_its_limit_does_not_stop_the_others(fused):
-    # The goal pulls joint 3 up, into a limit 1e-4 rad away. Its speed is within what it
-    # can brake from, but the tick that reaches that speed would carry it past the
-    # limit; cutting the whole command by 1/2 and 1/4 would not fit either, and the arm
-    # would stop. With the joint's own target cut back, the tick is taken, the other
-    # joints move at their full target, and joint 3 stays within its limit.
-    sc, upper = _at_limit()
+def test_a_joint_near_its_limit_does_not_slow_the_others(fused):
+    # Joint 3 turns at 0.25 rad/s toward a limit 4 mrad away, and the goal pulls it on.
+    # Its target is within what it can brake from, but the tick that reaches it would
+    # carry it past the limit: cutting the whole command would slow every joint (a
+    # "cut" tick). With the joint's own target cut back, the tick is nominal: the
+    # others keep their full target, and joint 3 never passes its limit.
+    sc, upper = _near_limit()
     c = Controller(sc.problem, fused=fused, rate=1000.0)
     assert (c.fused is not None) is fused
     q = sc.q0.copy()
-    c.step(q)
+    qd = np.array([0.0, 0.0, 0.25, 0.0])
+    c.reset(q, qd)
+    c.step(q, qd)
     assert c.last.kind == "nominal", c.last.kind
-    assert c.last.target[2] > 0.0  # still toward the limit, as far as it may go
+    assert 0.0 <= c.last.target[2] < 0.25
     assert np.max(np.abs(c.last.target[[0, 1, 3]])) > 0.1
-    for _ in range(200):
+    # It can brake from 0.25 rad/s only 1 mrad short of its limit: within the last
+    # HOLD_GAP, where no cut-back sends it, so it goes no further than that braking.
+    lim = c.limits
+    _, stop = _extent(sc.q0[2], 0.25, 0.0, 0.0, lim.acceleration[2], lim.jerk[2], c.dt)
+    assert upper[2] - controller.HOLD_GAP < stop < upper[2]
+    q = c.command.q.copy()
+    for _ in range(300):
         c.step(q)
         q = c.command.q.copy()
-        assert q[2] <= upper[2]
+        assert q[2] <= stop + 1e-12
     assert c.safe_stops == 0
     assert np.linalg.norm(q - sc.q0) > 0.1
+
+
+@TICKS
+def test_a_joint_at_its_room_edge_pushed_out_is_held_and_the_others_move(fused):
+    # Joint 3 rests 1e-4 rad below its limit, inside the HOLD_GAP band, and the goal
+    # pulls it up: the direction holds it (and solves for the others), so it is not
+    # sent into the band's edge, and the others move.
+    sc, upper = _near_limit()
+    q = sc.q0.copy()
+    q[2] = upper[2] - 1e-4
+    c = Controller(sc.problem, fused=fused, rate=1000.0)
+    c.step(q)
+    assert c.last.kind == "nominal"
+    assert c.last.target[2] == 0.0
+    assert np.max(np.abs(c.last.target[[0, 1, 3]])) > 0.1
 
 
 def _moving_arm(velocity):

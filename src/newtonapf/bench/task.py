@@ -129,6 +129,12 @@ def _control(scene: Any, check: Callable[[Any], None]) -> dict[str, Any]:
     from newtonapf.control.simulate import simulate, simulation_summary
 
     c = scene.control
+    # One tick of a throwaway controller first: the kernels' compile (or cache load) is
+    # paid there, not in the first tick of the run, whose latency the summary reports.
+    warm = scene.controller()
+    warm.step(scene.q0)
+    if warm.fallback is not None:
+        warm.fallback.close()
     controller = scene.controller()
     t0 = time.perf_counter()
     result = simulate(scene.problem, scene.q0, controller, motion=scene.motion,

@@ -32,7 +32,6 @@ from newtonapf.kernels import otg
 from newtonapf.problem import Evaluation, Problem
 from newtonapf.solver.directions import METHODS, make_direction
 from newtonapf.solver.newton import Damping
-from newtonapf.solver.policies import blocked_joints
 from newtonapf.solver.safety import step_is_safe
 from newtonapf.solver.stepper import NumericalError, Stepper
 
@@ -57,6 +56,11 @@ profile (scale 0). Bounded: at most four checks a tick."""
 
 KINDS = ("nominal", "cut", "safe_stop", "evade", "recovery", "failure")
 """What a tick commanded (:attr:`TickReport.kind`)."""
+
+
+HOLD_GAP = 1e-3
+"""A joint this close to its room's edge [rad], with the descent pushing it out, is held
+still and the direction solved for the others (:meth:`Controller._held`)."""
 
 
 def _threatened(brake: str, last_cut: str, moving: np.ndarray) -> bool:
@@ -413,13 +417,28 @@ class Controller:
             model = problem.model(ev, hessian=direction.needs_hessian)
             if not np.all(np.isfinite(model.g)):
                 raise NumericalError("the gradient is not finite")
-            d, _ = direction.descent(model, blocked_joints(problem, ev.state.q, model))
+            d, _ = direction.descent(model, self._held(ev.state.q, model.g))
             d = direction.with_memory(d)
         except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError) as e:
             raise NumericalError(str(e) or type(e).__name__) from e
         if not np.all(np.isfinite(d)):
             raise NumericalError("the direction is not finite")
         return d
+
+    def _held(self, q: np.ndarray, g: np.ndarray) -> np.ndarray | None:
+        """(nq,) joints held still in the direction: at their room's edge, pushed out.
+
+        As the planner's :func:`~newtonapf.solver.policies.blocked_joints`, with the
+        track's room (:func:`~newtonapf.control.check.joint_room`) as the limit and
+        :data:`HOLD_GAP` of slack: a joint whose target is cut back at the edge
+        (:meth:`_within_room`) only nears it, and a direction still asking it to go on
+        would send the other joints along a step meant for all of them.
+        """
+        room = joint_room(self.problem)
+        if room is None:
+            return None
+        held = ((q <= room[0] + HOLD_GAP) & (g > 0)) | ((q >= room[1] - HOLD_GAP) & (g < 0))
+        return held if held.any() else None
 
     def _box(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(lo, hi) target velocities: the speed limits, and each joint's braking room."""
@@ -445,7 +464,7 @@ class Controller:
         if room is not None:
             c, lim = self.command, self.limits
             otg.within_room(q, c.qd, c.qdd, out, lim.acceleration, lim.jerk, self.dt,
-                            room[0], room[1], out)
+                            room[0], room[1], HOLD_GAP, out)
         return out
 
     def _filtered(self, q: np.ndarray, ev: Evaluation, nominal: np.ndarray) -> np.ndarray:

@@ -360,7 +360,7 @@ def _leaves(p, v, a, vt, amax, jmax, dt, lo, hi, track, nseg, p1, v1, a1, ext_lo
 
 
 @njit(cache=True, nogil=True)
-def within_room(p, v, a, vt, amax, jmax, dt, lo, hi, out):
+def within_room(p, v, a, vt, amax, jmax, dt, lo, hi, gap, out):
     """Each joint's target cut back just enough that its track stays within its room.
 
     A joint whose track toward ``vt[i]`` (one tick, then braking to rest) keeps within
@@ -368,7 +368,9 @@ def within_room(p, v, a, vt, amax, jmax, dt, lo, hi, out):
     fraction ``s vt[i]``, ``s`` in [0, 1] by :data:`ROOM_BISECTIONS` halvings, whose track
     stays in (0 when even braking now leaves it: no target can help that joint). Joints
     are independent, so one joint near its limit no longer holds back the others, as
-    cutting the whole command would.
+    cutting the whole command would. The room is taken ``gap`` narrower at each end,
+    or only as narrow as the joint already is: no cut-back ends a track on the room's
+    edge (a joint-limit barrier's pole), and a joint inside that band may still go back.
 
     Args:
         p: (nq,) positions now [rad].
@@ -380,6 +382,7 @@ def within_room(p, v, a, vt, amax, jmax, dt, lo, hi, out):
         dt: Tick length [s].
         lo: (nq,) lowest position a track may reach [rad].
         hi: (nq,) highest position a track may reach [rad].
+        gap: Slack kept from ``lo`` and ``hi`` [rad].
         out: (nq,) filled with the targets [rad/s] (may be ``vt`` itself).
 
     Returns:
@@ -393,20 +396,22 @@ def within_room(p, v, a, vt, amax, jmax, dt, lo, hi, out):
     for i in range(p.shape[0]):
         target = vt[i]
         out[i] = target
+        low = min(lo[i] + gap, p[i])
+        high = max(hi[i] - gap, p[i])
         pi, vi, ai = p[i:i + 1], v[i:i + 1], a[i:i + 1]
         am, jm = amax[i:i + 1], jmax[i:i + 1]
-        if not _leaves(pi, vi, ai, target, am, jm, dt, lo[i], hi[i], track, nseg, p1, v1,
+        if not _leaves(pi, vi, ai, target, am, jm, dt, low, high, track, nseg, p1, v1,
                        a1, e_lo, e_hi):
             continue
         cut += 1
         good, bad = 0.0, 1.0
-        if _leaves(pi, vi, ai, 0.0, am, jm, dt, lo[i], hi[i], track, nseg, p1, v1, a1,
+        if _leaves(pi, vi, ai, 0.0, am, jm, dt, low, high, track, nseg, p1, v1, a1,
                    e_lo, e_hi):
             out[i] = 0.0
             continue
         for _ in range(ROOM_BISECTIONS):
             mid = 0.5 * (good + bad)
-            if _leaves(pi, vi, ai, mid * target, am, jm, dt, lo[i], hi[i], track, nseg, p1,
+            if _leaves(pi, vi, ai, mid * target, am, jm, dt, low, high, track, nseg, p1,
                        v1, a1, e_lo, e_hi):
                 bad = mid
             else:
@@ -436,4 +441,4 @@ def warm_up() -> None:
     variation(track, nseg, 0.0, np.inf, q)
     peak_speed(track, nseg, 0.0, q)
     extent(track, nseg, p1, v1)
-    within_room(z, z, z, one, one, one, 0.01, -one, one, q)
+    within_room(z, z, z, one, one, one, 0.01, -one, one, 0.0, q)

@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit
 
 from newtonapf.kernels import otg, qp
+from newtonapf.kernels.linalg import safeguarded_step
 
 (CFG_DT, CFG_GAIN, CFG_GAMMA, CFG_HORIZON, CFG_HARD, CFG_SOFT, CFG_MAX_EVALS, CFG_METHOD,
  CFG_BETA, CFG_SHIFT, CFG_FLOOR, CFG_FILTER, CFG_SWEEP_REACH) = range(13)
@@ -154,6 +155,83 @@ def filter_solve(nominal, vmax, lo, hi, rows, b, nrow, nhard, cfg, lam, nlam, ou
         if s > worst:
             worst = s
     return (hard > 0 and worst > VIOLATION_TOL), hard, m - hard
+
+
+HOLD_GAP = 1e-3
+"""As :data:`newtonapf.control.controller.HOLD_GAP` [rad]."""
+
+
+@njit(cache=True, nogil=True)
+def held(q, g, room_lo, room_hi):
+    """As :meth:`newtonapf.control.controller.Controller._held`, for one joint."""
+    return (q <= room_lo + HOLD_GAP and g > 0.0) or (q >= room_hi - HOLD_GAP and g < 0.0)
+
+
+@njit(cache=True, nogil=True)
+def _solve_free(g, h, scale, free, cfg, mem, d):
+    """The method's direction over the joints ``free`` into ``d`` (0 elsewhere)."""
+    n = g.shape[0]
+    d[:] = 0.0
+    if int(cfg[CFG_METHOD]) == NEWTON:
+        nfree = 0
+        for i in range(n):
+            if free[i]:
+                nfree += 1
+        idx = np.empty(nfree, dtype=np.int64)
+        c = 0
+        for i in range(n):
+            if free[i]:
+                idx[c] = i
+                c += 1
+        gf = np.empty(nfree)
+        hf = np.empty((nfree, nfree))
+        anyg = False
+        for a in range(nfree):
+            gf[a] = g[idx[a]]
+            if gf[a] != 0.0:
+                anyg = True
+            for bb in range(nfree):
+                hf[a, bb] = h[idx[a], idx[bb]]
+        if anyg:
+            lam0 = cfg[CFG_FLOOR] * scale + mem[0] * scale
+            df = np.empty(nfree)
+            _, _, _, _, ok = safeguarded_step(hf, gf, lam0, cfg[CFG_SHIFT], df)
+            if not ok:
+                return False
+            for a in range(nfree):
+                d[idx[a]] = df[a]
+    else:
+        for i in range(n):
+            if free[i]:
+                d[i] = -g[i]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def descent(q, g, h, scale, has_limits, room_lo, room_hi, cfg, mem, d):
+    """The method's direction with its memory, from the model's ``g``/``h``, into ``d``.
+
+    As the Python tick's ``Controller._direction``: joints at their room's edge that the
+    gradient pushes out are held; momentum's memory last.
+
+    Returns:
+        False on a numerical failure (``d`` is then not to be used).
+    """
+    n = q.shape[0]
+    free = np.ones(n, dtype=np.bool_)
+    if has_limits:
+        for i in range(n):
+            if held(q[i], g[i], room_lo[i], room_hi[i]):
+                free[i] = False
+    if not _solve_free(g, h, scale, free, cfg, mem, d):
+        return False
+    if int(cfg[CFG_METHOD]) == MOMENTUM and mem[1] > 0.0:
+        for i in range(n):
+            d[i] = cfg[CFG_BETA] * mem[2 + i] + d[i]
+    for i in range(n):
+        if not np.isfinite(d[i]):
+            return False
+    return True
 
 
 @njit(cache=True, nogil=True)

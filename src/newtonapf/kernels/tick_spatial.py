@@ -18,7 +18,6 @@ from newtonapf.kernels import otg
 from newtonapf.kernels import spatial as ks
 from newtonapf.kernels import tick_common as tc
 from newtonapf.kernels.geometry import segment_segment
-from newtonapf.kernels.linalg import safeguarded_step
 from newtonapf.kernels.obstacles import obstacle_distance
 
 
@@ -229,7 +228,7 @@ def _recovery(q, org, axes, seg_a, seg_b, capj, caps, orho, srho, obst, hull, pa
 
 @njit(cache=True, nogil=True)
 def _direction(q, org, axes, seg_a, seg_b, ee, orho, srho, nrows, caps, capj, obst, hull,
-               pairs, fkind, fpar, flim, lim, sc, cfg, mem, d):
+               pairs, fkind, fpar, flim, lim, sc, cfg, mem, d, room_lo, room_hi):
     """The method's raw direction with its memory into ``d``; False on a numerical failure."""
     n = q.shape[0]
     method = int(cfg[tc.CFG_METHOD])
@@ -242,49 +241,7 @@ def _direction(q, org, axes, seg_a, seg_b, ee, orho, srho, nrows, caps, capj, ob
     for i in range(n):
         if not np.isfinite(g[i]):
             return False
-    free = np.ones(n, dtype=np.bool_)
-    nfree = n
-    if sc[ks.SC_HAS_LIMITS] > 0.0:
-        for i in range(n):
-            if (q[i] <= lim[0, i] and g[i] > 0.0) or (q[i] >= lim[1, i] and g[i] < 0.0):
-                free[i] = False
-                nfree -= 1
-    d[:] = 0.0
-    if method == tc.NEWTON:
-        idx = np.empty(nfree, dtype=np.int64)
-        c = 0
-        for i in range(n):
-            if free[i]:
-                idx[c] = i
-                c += 1
-        gf = np.empty(nfree)
-        hf = np.empty((nfree, nfree))
-        anyg = False
-        for a in range(nfree):
-            gf[a] = g[idx[a]]
-            if gf[a] != 0.0:
-                anyg = True
-            for bb in range(nfree):
-                hf[a, bb] = h[idx[a], idx[bb]]
-        if anyg:
-            lam0 = cfg[tc.CFG_FLOOR] * scale + mem[0] * scale
-            df = np.empty(nfree)
-            _, _, _, _, ok = safeguarded_step(hf, gf, lam0, cfg[tc.CFG_SHIFT], df)
-            if not ok:
-                return False
-            for a in range(nfree):
-                d[idx[a]] = df[a]
-    else:
-        for i in range(n):
-            if free[i]:
-                d[i] = -g[i]
-        if method == tc.MOMENTUM and mem[1] > 0.0:
-            for i in range(n):
-                d[i] = cfg[tc.CFG_BETA] * mem[2 + i] + d[i]
-    for i in range(n):
-        if not np.isfinite(d[i]):
-            return False
-    return True
+    return tc.descent(q, g, h, scale, sc[ks.SC_HAS_LIMITS] > 0.0, room_lo, room_hi, cfg, mem, d)
 
 
 @njit(cache=True, nogil=True)
@@ -465,7 +422,8 @@ def tick(q, jp, jax, caps, capj, eep, lim, obst, hull, pairs, fkind, fpar, flim,
         info[0] = tc.RECOVERY
         return ev
     if not _direction(q, org, axes, seg_a, seg_b, ee, orho, srho, nrows, caps, capj, obst,
-                      hull, pairs, fkind, fpar, flim, lim, sc, cfg, mem, d):
+                      hull, pairs, fkind, fpar, flim, lim, sc, cfg, mem, d,
+                      room_lo, room_hi):
         tc.failed(cfg, mem)
         target[:] = 0.0
         otg.step(q, cmd[1], cmd[2], target, amax, jmax, dt, p1, v1, a1)
@@ -499,7 +457,8 @@ def tick(q, jp, jax, caps, capj, eep, lim, obst, hull, pairs, fkind, fpar, flim,
             v = nominal[k]
             target[k] = lo[k] if v < lo[k] else (hi[k] if v > hi[k] else v)
     if has_room:
-        otg.within_room(q, cmd[1], cmd[2], target, amax, jmax, dt, room_lo, room_hi, target)
+        otg.within_room(q, cmd[1], cmd[2], target, amax, jmax, dt, room_lo, room_hi,
+                        tc.HOLD_GAP, target)
     track = np.zeros((n, otg.TRACK_ROWS, 5))
     nseg = np.zeros(n, dtype=np.int64)
     trial = np.empty(n)
