@@ -14,6 +14,7 @@ import numpy as np
 
 from newtonapf.errors import InputError
 from newtonapf.geometry.obstacles import ObstacleSet, Spheres
+from newtonapf.geometry.points import Points, check_radius
 
 
 def _coal_kinds() -> tuple[type, ...]:
@@ -62,8 +63,11 @@ def set_radius(group: ObstacleSet, k: int, radius: float) -> None:
     if type(group) is Spheres or (kinds and type(group) is kinds[1]):
         group.radii[k] = r
         return
+    if type(group) is Points:
+        group.radius = check_radius(radius, "World.set_radius")
+        return
     raise InputError("World.set_radius", f"a {type(group).__name__} obstacle has no radius; "
-                     "valid kinds: Spheres, Capsules (set_size for a box)")
+                     "valid kinds: Spheres, Capsules, Points (set_size for a box)")
 
 
 def set_size(group: ObstacleSet, k: int, size: Any) -> None:

@@ -12,6 +12,7 @@ from newtonapf.geometry.allowed import check_names, match_links, obstacle_index
 from newtonapf.geometry.contacts import Contacts
 from newtonapf.geometry.edits import set_radius, set_rotation, set_size, without
 from newtonapf.geometry.obstacles import ObstacleSet
+from newtonapf.geometry.points import Points
 from newtonapf.geometry.segments import closest_between_segments
 from newtonapf.kinematics.base import Robot, RobotState
 
@@ -192,6 +193,28 @@ class World:
         set_rotation(self.obstacles[g], k, rotation)
         self._edited(layout=False)
 
+    def update_points(self, obstacle: int | str, points: np.ndarray) -> None:
+        """Replace a point cloud's points (a new sensor frame), by index or name.
+
+        N may change, and an empty cloud (0 points) is no obstacle until the next one.
+        The points have no velocity. The compiled kernels rebuild the cloud's grid at
+        their next evaluation or tick.
+
+        Args:
+            obstacle: The cloud's index or name.
+            points: (N, 3) world-frame centres [m] (the cloud keeps its radius).
+
+        Raises:
+            InputError: On an obstacle that is not a cloud, or points not (N, 3) finite.
+        """
+        j, g, _ = self._locate(obstacle, "World.update_points")
+        group = self.obstacles[g]
+        if type(group) is not Points:
+            raise InputError("World.update_points", f"{self.label(j)} is a "
+                             f"{type(group).__name__} obstacle; valid kinds: Points")
+        group.set_points(points, "World.update_points.points")
+        self._edited(layout=True)
+
     def allow(self, link: str, obstacle: int | str) -> None:
         """Allow the pairs of the links ``link`` names (a name or glob) with one obstacle.
 
@@ -242,7 +265,7 @@ class World:
                 raise InputError("velocities", f"must be ({m}, {dim}) finite numbers [m/s]")
             fixed = self._fixed_rows()
             if np.any(v[fixed] != 0.0):
-                raise InputError("velocities", "a half-space cannot move")
+                raise InputError("velocities", "a half-space or point cloud cannot move")
             self.obstacle_velocities = v.copy()
         self.version += 1
         if positions is None:
@@ -257,7 +280,8 @@ class World:
             if not group.movable:
                 if np.all(np.isnan(rows)):
                     continue
-                raise InputError("positions", "a half-space cannot move")
+                raise InputError("positions", "a half-space or point cloud cannot move "
+                                 "(World.update_points replaces a cloud)")
             if not np.all(np.isfinite(rows)):
                 raise InputError("positions", "must be finite numbers [m]")
             group.set_positions(rows)

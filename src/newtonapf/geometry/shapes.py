@@ -129,7 +129,24 @@ class Mesh:
             object.__setattr__(self, name, _frozen(getattr(self, name)))
 
 
-Shape = Sphere | Capsule | Box | HalfSpace | Mesh
+@dataclass(frozen=True)
+class PointCloud:
+    """A point cloud: N balls of one radius (a sensor's obstacle, one obstacle in all).
+
+    Attributes:
+        points: (N, d) world centres [m] (N may be 0).
+        radius: Radius of every point [m], > 0.
+    """
+
+    points: np.ndarray
+    radius: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "points", _frozen(self.points))
+        object.__setattr__(self, "radius", float(self.radius))
+
+
+Shape = Sphere | Capsule | Box | HalfSpace | Mesh | PointCloud
 """Any drawable shape."""
 
-__all__ = ["Box", "Capsule", "HalfSpace", "Mesh", "Shape", "Sphere"]
+__all__ = ["Box", "Capsule", "HalfSpace", "Mesh", "PointCloud", "Shape", "Sphere"]

@@ -43,16 +43,20 @@ class ObstaclePacker:
 
     Args:
         groups: The world's obstacle groups (kinds :class:`Spheres`, :class:`Capsules`,
-            :class:`HalfSpaces`, :class:`Boxes`, :class:`Meshes`); the same list, in the
-            same order, is given to :meth:`rows` afterwards.
+            :class:`HalfSpaces`, :class:`Boxes`, :class:`Meshes`, :class:`Points`); the
+            same list, in the same order, is given to :meth:`rows` afterwards.
+        cell: A point cloud's grid cell size [m] (:mod:`newtonapf.kernels.cloud`): the
+            problem's pair reach.
 
     Attributes:
         hull: (K, 4) the hull table (at least one row).
     """
 
-    def __init__(self, groups: Sequence[Any]) -> None:
+    def __init__(self, groups: Sequence[Any], cell: float = 0.1) -> None:
         from newtonapf.geometry.coal_obstacles import Boxes, Capsules, Meshes
         from newtonapf.geometry.obstacles import Spheres
+        from newtonapf.geometry.points import Points
+        from newtonapf.kernels.cloud import pack_cloud
 
         rows: list[np.ndarray] = [np.zeros((1, 4))]
         start = 1
@@ -80,6 +84,10 @@ class ObstaclePacker:
                         block[k, lay.VERTS + 2 * b + 1] = part.shape[0]
                         rows.append(part)
                         start += part.shape[0]
+            elif type(g) is Points:  # world-frame points: packed whole, once per cloud
+                parts = pack_cloud(g.points, g.radius, max(cell, 1e-3), start, block[0])
+                rows.extend(parts)
+                start += sum(part.shape[0] for part in parts)
             else:  # a half-space cannot move: packed once
                 block[:, lay.KIND] = lay.HALFSPACE
                 block[:, lay.P:lay.P + 3] = g.normals

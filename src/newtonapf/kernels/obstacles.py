@@ -11,6 +11,7 @@ witness held fixed: ``1 / |p - w|`` for a vertex or edge witness, 0 on a face.
 Which algorithm measures what:
 
 - spheres, capsules and half-spaces: the closed forms of the reference, term for term;
+- point clouds: the nearest point's sphere, through a grid (:mod:`newtonapf.kernels.cloud`);
 - boxes: the closed form of :mod:`newtonapf.kernels.box`;
 - mesh hulls, and every obstacle with a sweep: GJK on support functions
   (:mod:`newtonapf.kernels.gjk`);
@@ -36,6 +37,7 @@ import numpy as np
 from numba import njit
 
 from newtonapf.kernels.box import segment_box
+from newtonapf.kernels.cloud import cloud_distance, cloud_rho
 from newtonapf.kernels.geometry import project_point, segment_segment
 from newtonapf.kernels.gjk import penetration, segment_core
 from newtonapf.kernels.layout import (
@@ -47,8 +49,10 @@ from newtonapf.kernels.layout import (
     MARGIN,
     MESH,
     NPLANES,
+    NVERTS,
     OFFSET,
     PLANES,
+    POINTS,
     R_CAPSULE,
     R_SPHERE,
     ROT,
@@ -109,6 +113,10 @@ def core_distance(obst, hull, o, ax, ay, az, bx, by, bz):
             form of a box.
     """
     dx, dy, dz = bx - ax, by - ay, bz - az
+    if int(obst[o, 0]) == POINTS:  # the nearest point (no sweep: a cloud does not move)
+        rho, px, py, pz, nx, ny, nz, _, wx, wy, wz = cloud_distance(obst, hull, o, ax, ay, az,
+                                                                    bx, by, bz, 0.0)
+        return rho, px, py, pz, nx, ny, nz, wx, wy, wz, 1
     closed = int(obst[o, 0]) == BOX and not is_swept(obst, o)
     if closed:
         s, t, wx, wy, wz, overlap = _box_core(obst, o, ax, ay, az, bx, by, bz)
@@ -172,6 +180,8 @@ def obstacle_distance(obst, hull, o, ax, ay, az, bx, by, bz, r_link):
         curvature [1/m] and the witness on the obstacle [m] (see the module docstring).
     """
     kind = int(obst[o, 0])
+    if kind == POINTS:
+        return cloud_distance(obst, hull, o, ax, ay, az, bx, by, bz, r_link)
     swept = is_swept(obst, o)
     if kind == HALFSPACE:
         nx, ny, nz, d = obst[o, 1], obst[o, 2], obst[o, 3], obst[o, OFFSET]
@@ -228,7 +238,7 @@ def obstacle_distance(obst, hull, o, ax, ay, az, bx, by, bz, r_link):
 
 @njit(cache=True, nogil=True)
 def lower_bound(obst, o, ax, ay, az, bx, by, bz, r_link):
-    """The bounding-sphere lower bound of a box's or mesh's surface distance [m].
+    """The bounding-sphere lower bound of a box's, mesh's or cloud's surface distance [m].
 
     The reference's (``_CoalConvexSet._lower``), in the same order of operations; a
     sweep grows the sphere to cover the swept obstacle.
@@ -252,9 +262,16 @@ def obstacle_rho(obst, hull, o, ax, ay, az, bx, by, bz, r_link, reach):
 
     A box or mesh whose bounding-sphere bound is at or beyond ``max(reach, margin)``
     gets that bound, a LOWER bound of its distance (as the reference), so far pairs
-    cost a few flops and stay valid clearances for the step check.
+    cost a few flops and stay valid clearances for the step check. A cloud is exact
+    below ``reach`` and a lower bound at or beyond it (:func:`~newtonapf.kernels.cloud.
+    cloud_rho`).
     """
     kind = int(obst[o, 0])
+    if kind == POINTS:
+        if int(obst[o, NVERTS]) == 0:
+            return np.inf
+        return cloud_rho(obst, hull, o, ax, ay, az, bx, by, bz, r_link, reach,
+                         lower_bound(obst, o, ax, ay, az, bx, by, bz, r_link))
     if kind == BOX or kind == MESH:
         lower = lower_bound(obst, o, ax, ay, az, bx, by, bz, r_link)
         if not lower < max(reach, obst[o, MARGIN]):

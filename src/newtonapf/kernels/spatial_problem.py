@@ -1,6 +1,6 @@
-"""The compiled evaluator of a serial spatial robot among obstacles of the five kinds.
+"""The compiled evaluator of a serial spatial robot among obstacles of the six kinds.
 
-Spheres, capsules, half-spaces, boxes and convex meshes.
+Spheres, capsules, half-spaces, boxes, convex meshes and point clouds.
 
 :class:`SpatialKernel` packs a :class:`~newtonapf.kinematics.pinocchio_robot.PinocchioRobot`
 problem once (joint placements and axes, capsules, obstacles, fields) and calls the
@@ -128,7 +128,7 @@ class SpatialKernel:
         self.support = np.ascontiguousarray(robot._link_support, dtype=float)
         if np.array_equal(self.after, np.triu(np.ones((n, n)), 1)):
             self.sc[ks.SC_AFTER_SERIAL] = 1.0
-        self._packer = ObstaclePacker(problem.world.obstacles)
+        self._packer = ObstaclePacker(problem.world.obstacles, cell=problem._reach)
         self._layout = getattr(problem.world, "layout", 0)
         self.hull = self._packer.hull
         self.obst = self._packer.rows(problem.world.obstacles,
@@ -148,6 +148,7 @@ class SpatialKernel:
         except ImportError:
             return False
         from newtonapf.geometry.obstacles import Spheres
+        from newtonapf.geometry.points import Points
 
         robot = problem.robot
         if not isinstance(robot, PinocchioRobot) or type(robot).state is not PinocchioRobot.state:
@@ -172,9 +173,11 @@ class SpatialKernel:
                 return False
             if model.joints[j].shortname() not in REVOLUTE:
                 return False
-        kinds = (Spheres, Capsules, HalfSpaces, Boxes, Meshes)
+        kinds = (Spheres, Capsules, HalfSpaces, Boxes, Meshes, Points)
         for g in problem.world.obstacles:
             if type(g) not in kinds:
+                return False
+            if type(g) is Points and g.dim != 3:
                 return False
             if type(g) is Spheres and g.centers.shape[1] != 3:
                 return False
@@ -215,7 +218,7 @@ class SpatialKernel:
             return
         layout = getattr(world, "layout", 0)
         if layout != self._layout:  # added, removed or resized: the table is repacked
-            self._packer = ObstaclePacker(world.obstacles)
+            self._packer = ObstaclePacker(world.obstacles, cell=self.problem._reach)
             self.hull = self._packer.hull
             self._layout = layout
         self.obst = self._packer.rows(world.obstacles, allowed=world.allowed)

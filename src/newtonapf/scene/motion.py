@@ -37,7 +37,7 @@ MOTION_KEYS = ("velocity", "path", "loop")
 REFERENCE_KEY = {"circle": "center", "sphere": "center", "box": "center", "mesh": "position"}
 """The key that a path replaces, per obstacle type (capsules move ``a`` and ``b``)."""
 
-STATIC_TYPES = ("halfspace",)
+STATIC_TYPES = ("halfspace", "points")
 """Obstacle types that cannot move (no motion keys)."""
 
 
@@ -99,7 +99,9 @@ def split_motion(
         return rest, None
     if kind in STATIC_TYPES:
         name = next(k for k in MOTION_KEYS if k in t)
-        raise InputError(f"{key}.{name}", "a half-space cannot move")
+        what = ("a half-space cannot move" if kind == "halfspace" else
+                "a point cloud cannot move (World.update_points replaces its points)")
+        raise InputError(f"{key}.{name}", what)
     if "velocity" in t and "path" in t:
         raise InputError(f"{key}.path", "give either velocity or path, not both")
     if "loop" in t and "path" not in t:

@@ -481,6 +481,60 @@ def build_meshes(
     return BuiltObstacles(groups, configs)
 
 
+def _cloud_file(path: Path, key: str) -> np.ndarray:
+    """(N, 3) points from a ``.npy`` file or a comma-separated text file (one point a line)."""
+    try:
+        if path.suffix.lower() == ".npy":
+            return np.load(path, allow_pickle=False)
+        return np.loadtxt(path, delimiter=",", ndmin=2)
+    except (OSError, ValueError) as err:
+        raise InputError(key, f"cannot read point cloud {str(path)!r} (.npy, or .csv with "
+                         f"x,y,z per line): {err}") from None
+
+
+def build_points(
+    entries: list[tuple[str, Mapping[str, Any]]], robot: Robot, directory: Path
+) -> BuiltObstacles:
+    """One :class:`~newtonapf.geometry.points.Points` group per ``type = "points"`` cloud.
+
+    Each cloud is one obstacle: ``points`` (an array of ``[x, y, z]``) or ``file`` (a
+    ``.npy`` array or a ``.csv`` of ``x,y,z`` lines, relative to the scene's folder),
+    exactly one of them, and one ``radius`` > 0 [m].
+    """
+    from newtonapf.geometry.points import Points, check_points, check_radius
+
+    groups, configs = [], []
+    for key, t in entries:
+        t = schema.table(t, key, ("type", "points", "file", "radius"), required=("radius",),
+                         what={"radius": "a number > 0 [m]"})
+        _need_3d(robot, key, "points")
+        if ("points" in t) == ("file" in t):
+            raise InputError(f"{key}.points", "give exactly one of points (an array of "
+                             "[x, y, z]) and file (.npy or .csv)")
+        if not schema.is_number(t["radius"]):
+            raise InputError(f"{key}.radius", f"must be a number > 0 [m], got "
+                             f"{schema.describe(t['radius'])}")
+        radius = check_radius(t["radius"], f"{key}.radius")
+        config: dict[str, Any] = {"type": "points", "radius": radius}
+        if "file" in t:
+            path = _file(t["file"], f"{key}.file", directory)
+            pts = check_points(_cloud_file(path, f"{key}.file"), f"{key}.file")
+            config["file"] = str(path)
+        else:
+            raw = t["points"]
+            if not isinstance(raw, list):
+                raise InputError(f"{key}.points", f"must be an array of [x, y, z] [m], got "
+                                 f"{schema.describe(raw)}")
+            for i, p in enumerate(raw):
+                schema.vector(p, f"{key}.points[{i}]", 3, "m")
+            pts = check_points(raw, f"{key}.points")
+            config["points"] = pts.tolist()
+        config["count"] = int(pts.shape[0])
+        groups.append(Points(pts, radius))
+        configs.append(config)
+    return BuiltObstacles(groups, configs)
+
+
 register_robot_type("urdf", build_urdf)
 register_robot_type("chain", build_chain)
 register_obstacle_type("sphere", build_spheres)
@@ -488,6 +542,7 @@ register_obstacle_type("capsule", build_capsules)
 register_obstacle_type("box", build_boxes)
 register_obstacle_type("halfspace", build_halfspaces)
 register_obstacle_type("mesh", build_meshes)
+register_obstacle_type("points", build_points)
 
 __all__ = [
     "build_boxes",
@@ -495,6 +550,7 @@ __all__ = [
     "build_chain",
     "build_halfspaces",
     "build_meshes",
+    "build_points",
     "build_spatial_goal",
     "build_spheres",
     "build_urdf",
