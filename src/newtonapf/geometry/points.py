@@ -120,19 +120,41 @@ class Points(ObstacleSet):
         _, _, s = self._nearest(seg_a, seg_b)
         return (s - radii - self.radius)[:, None]
 
+    def lower(self, seg_a, seg_b, radii) -> np.ndarray:
+        """(L,) the bounding-sphere lower bound of each link's distance [m].
+
+        The sphere is centred on the cloud's bounding box, as the compiled kernels'
+        (:func:`newtonapf.kernels.obstacles.lower_bound`).
+        """
+        lo, hi = self.points.min(axis=0), self.points.max(axis=0)
+        centre = 0.5 * (hi + lo)
+        d = self.points - centre
+        bound = float(np.sqrt(np.max(np.einsum("nd,nd->n", d, d)))) + self.radius
+        half = 0.5 * np.linalg.norm(seg_b - seg_a, axis=1)
+        return np.linalg.norm(0.5 * (seg_a + seg_b) - centre, axis=1) - (half + radii) - bound
+
     def contacts(self, seg_a, seg_b, radii, reach, offset):
-        """See :meth:`ObstacleSet.contacts`: the nearest point's sphere, per link."""
+        """See :meth:`ObstacleSet.contacts`: the nearest point's sphere, per link.
+
+        As the compiled kernels do, a link whose distance is at or beyond ``reach`` gets
+        a lower bound, itself at or beyond it: the bounding-sphere bound when that is,
+        else ``reach``.
+        """
         dim = seg_a.shape[1]
         if self.points.shape[0] == 0:
             return np.full((seg_a.shape[0], 1), np.inf), Contacts.empty(dim)
         k, p, s = self._nearest(seg_a, seg_b)
-        rho = s - radii - self.radius
+        exact = s - radii - self.radius
+        lower = self.lower(seg_a, seg_b, radii)
+        rho = np.where(lower >= reach, lower,
+                       np.where(exact <= reach, exact, np.maximum(lower, reach)))
         li = np.nonzero(rho < reach)[0]
         if li.size == 0:
             return rho[:, None], Contacts.empty(dim)
         c = self.points[k[li]]
         diff = p[li] - c
         safe = np.maximum(s[li], 1e-300)
+        rho[li] = exact[li]
         return rho[:, None], Contacts(
             link=li,
             point=p[li],
