@@ -115,7 +115,8 @@ def _cloud_near_hand(rng, n=1500, gap=0.06, single=True):
         u /= np.linalg.norm(u)
         pts = c + u * (radii[i] + gap + 0.06) + 0.03 * rng.uniform(-1.0, 1.0, (n, 3))
         rho = Points(pts, 0.01).distances(st.seg_a, st.seg_b, radii)[:, 0]
-        if (np.sum(rho < REACH) == 1 or not single) and rho.min() > 0.035 and pts[:, 2].min() > 0.05:
+        alone = np.sum(rho < REACH) == 1 or not single
+        if alone and rho.min() > 0.035 and pts[:, 2].min() > 0.05:
             return pts
     raise RuntimeError("no placement")  # pragma: no cover
 
