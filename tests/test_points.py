@@ -102,64 +102,78 @@ def _problem(points, radius=0.01, goal_shift=(0.15, 0.15, -0.1)):
     return Problem(robot, world, PositionAttraction(goal), fields, 0.03, 0.01)
 
 
+def _nearest_points(pts, st, radii):
+    """(L,) each link's nearest point of the cloud (brute force, by the sphere set)."""
+    return np.argmin(Spheres(pts, np.full(len(pts), 0.01)).distances(st.seg_a, st.seg_b,
+                                                                      radii), axis=1)
+
+
 def _cloud_near_hand(rng, n=1500, gap=0.06, single=True):
     """A cube of points (3 cm half side) about ``gap`` (surface) from one link at Q0 (with
-    ``single``, no other link within the reach): drawn until it is so."""
+    ``single``, every link within the reach nearest the same point): drawn until so."""
     robot = load_robot("panda")
     st = robot.state(Q0)
     radii = robot.radii
     for _ in range(1000):
-        i = int(rng.integers(len(radii)))
+        i = int(rng.integers(len(radii) // 2, len(radii)))  # a link the joints move
         c = st.seg_a[i] + rng.uniform() * (st.seg_b[i] - st.seg_a[i])
         u = rng.normal(size=3)
         u /= np.linalg.norm(u)
         pts = c + u * (radii[i] + gap + 0.06) + 0.03 * rng.uniform(-1.0, 1.0, (n, 3))
         rho = Points(pts, 0.01).distances(st.seg_a, st.seg_b, radii)[:, 0]
-        alone = np.sum(rho < REACH) == 1 or not single
+        near = rho < REACH
+        alone = not single or (near[i] and len(set(_nearest_points(pts, st, radii)[near]))
+                               == 1)
         if alone and rho.min() > 0.035 and pts[:, 2].min() > 0.05:
             return pts
     raise RuntimeError("no placement")  # pragma: no cover
 
 
+def _repulsion(p, free, q, hessian=False):
+    """The cloud's own part of (u, g[, H]) at q: the problem less the one without it."""
+    ev, ef = p.evaluate(q), free.evaluate(q)
+    mp, mf = p.model(ev), free.model(ef)
+    out = (ev.value - ef.value, mp.g - mf.g)
+    return (*out, mp.hessian - mf.hessian) if hessian else out
+
+
 def test_gradient_is_the_finite_difference_of_the_potential():
     rng = np.random.default_rng(3)
     pts = _cloud_near_hand(rng)
-    p = _problem(pts)
+    p, free = _problem(pts), _problem(np.zeros((0, 3)))
     assert p._kernel is not None
     for _ in range(4):
         q = Q0 + rng.normal(0.0, 0.02, 7)
         ev = p.evaluate(q)
         assert ev.clearance.safe
         assert ev.clearance.pairs.min() + p.rho0 < REACH  # the cloud's field is on
-        g = p.model(ev).g
+        u, g = _repulsion(p, free, q)
+        assert u > 0.0 and np.linalg.norm(g) > 0.0
         fd = np.zeros(7)
         for k in range(7):
             e = np.zeros(7)
             e[k] = 1e-6
-            fd[k] = (p.evaluate(q + e).value - p.evaluate(q - e).value) / 2e-6
-        assert_close(g, fd, 1e-5, 1e-9, "g")
+            fd[k] = (_repulsion(p, free, q + e)[0] - _repulsion(p, free, q - e)[0]) / 2e-6
+        assert_close(g, fd, 1e-5, 0.0, "g of the cloud's repulsion")
 
 
 def test_the_cloud_acts_as_the_sphere_at_its_nearest_point():
     # g and H (hess u = that of a sphere: its normal and curvature 1/|p - c|) of the
-    # cloud equal those of one sphere at the point nearest the one link within reach.
+    # cloud equal those of one sphere at the point nearest the links within reach.
     rng = np.random.default_rng(4)
     pts = _cloud_near_hand(rng)
-    p = _problem(pts)
+    p, free = _problem(pts), _problem(np.zeros((0, 3)))
     st = p.robot.state(Q0)
     rho = Points(pts, 0.01).distances(st.seg_a, st.seg_b, p.robot.radii)[:, 0]
-    near = np.nonzero(rho < REACH)[0]
-    assert near.size == 1
-    i = near[0]
-    k = np.argmin(Spheres(pts, np.full(len(pts), 0.01)).distances(
-        st.seg_a[i:i + 1], st.seg_b[i:i + 1], p.robot.radii[i:i + 1])[0])
+    near = rho < REACH
+    (k,) = set(_nearest_points(pts, st, p.robot.radii)[near])
     sphere = Problem(p.robot, World(p.robot, [Spheres(pts[k:k + 1], np.array([0.01]))]),
                      p.attraction, p.fields[1:], 0.03, 0.01)
-    ec, es = p.evaluate(Q0), sphere.evaluate(Q0)
-    mc, ms = p.model(ec), sphere.model(es)
-    assert ec.value == pytest.approx(es.value, rel=1e-13)
-    assert_close(mc.g, ms.g, 1e-12, 0.0, "g")
-    assert_close(mc.hessian, ms.hessian, 1e-12, 0.0, "H")
+    uc, gc, hc = _repulsion(p, free, Q0, hessian=True)
+    us, gs, hs = _repulsion(sphere, free, Q0, hessian=True)
+    assert uc > 0.0 and uc == pytest.approx(us, rel=1e-10)
+    assert_close(gc, gs, 1e-9, 0.0, "g")
+    assert_close(hc, hs, 1e-9, 0.0, "H")
 
 
 def test_both_paths_agree_along_a_plan(monkeypatch):
@@ -171,7 +185,12 @@ def test_both_paths_agree_along_a_plan(monkeypatch):
     rf, rr = solve(fast, Q0, s, check_goal=False), solve(ref, Q0, s, check_goal=False)
     assert (rf.iterations, rf.reason, rf.safety_cuts) == (rr.iterations, rr.reason,
                                                           rr.safety_cuts)
-    assert_close(rf.q, rr.q, 1e-9, 1e-12, "iterates")
+    # Every iterate's distances, g and H agree to the kernels' bars; the runs themselves
+    # to 1e-6 only: where two points of a dense cloud are within rounding of equally
+    # near, either may be the nearest, and the runs part by its neighbour's gradient.
+    for q in rr.q[::5]:
+        compare(fast, ref, q)
+    assert_close(rf.q, rr.q, 1e-6, 1e-12, "iterates")
     # The cloud shaped the run: without it the iterates differ.
     free = solve(_problem(np.zeros((0, 3))), Q0, s, check_goal=False)
     assert np.abs(free.q[-1] - rf.q[-1]).max() > 1e-3

@@ -250,6 +250,11 @@ def _mesh(tmp: Path, **extra: Any) -> dict:
                            "position": [0.6, -0.5, 0.3], **extra}]}
 
 
+def _cloud(tmp: Path, **extra: Any) -> dict:
+    np.save(tmp / "cloud.npy", np.array([[0.6, -0.5, 0.3], [0.6, -0.45, 0.3]]))
+    return {"obstacles": [{"type": "points", "file": "cloud.npy", "radius": 0.01, **extra}]}
+
+
 def _package_dirs(tmp: Path) -> dict:
     (tmp / "pkgs").mkdir(exist_ok=True)
     return {"robot": {"package_dirs": [str(tmp / "pkgs")]}}
@@ -396,6 +401,16 @@ EXAMPLES: dict[tuple[str, ...], tuple[str, Patch, Check]] = {
         lambda s: _first(s)["orientation"] == [0.0, 0.0, 0.0, 1.0]),
     ("obstacles[mesh]", "scale"): ("chain", lambda t: _mesh(t, scale=0.5),
                                    lambda s: _first(s)["scale"] == 0.5),
+    ("obstacles[points]", "points"): (
+        "chain", {"obstacles": [{"type": "points", "points": [[0.6, -0.5, 0.3]],
+                                 "radius": 0.01}]},
+        lambda s: s.problem.world.obstacles[0].points.tolist() == [[0.6, -0.5, 0.3]]),
+    ("obstacles[points]", "file"): (
+        "chain", _cloud, lambda s: s.problem.world.obstacles[0].points.shape == (2, 3)
+        and _first(s)["file"].endswith("cloud.npy")),
+    ("obstacles[points]", "radius"): (
+        "chain", lambda t: _cloud(t, radius=0.02),
+        lambda s: s.problem.world.obstacles[0].radius == 0.02),
     ("obstacles.motion", "velocity"): (
         "planar", {"obstacles": [{**CIRCLE, "velocity": [0.1, 0.0]}]},
         lambda s: _moved(s, 2.0, [1.2, 1.0])),
