@@ -320,7 +320,8 @@ def test_update_points_refuses_bad_input():
         (lambda: world.update_points("ball", np.zeros((1, 3))),
          "is a Spheres obstacle; valid kinds: Points"),
         (lambda: world.update_points("lidar", np.zeros((1, 3))), "lidar"),
-        (lambda: world.update(velocities=np.ones((2, 3))), "point cloud cannot move"),
+        (lambda: world.update(velocities=np.ones((2, 3))),
+         "obstacles[0] (cam) is a point cloud, which cannot move"),
     ):
         with pytest.raises(InputError) as info:
             call()

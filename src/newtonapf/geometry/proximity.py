@@ -265,7 +265,8 @@ class World:
                 raise InputError("velocities", f"must be ({m}, {dim}) finite numbers [m/s]")
             fixed = self._fixed_rows()
             if np.any(v[fixed] != 0.0):
-                raise InputError("velocities", "a half-space or point cloud cannot move")
+                j = int(np.nonzero(fixed & np.any(v != 0.0, axis=1))[0][0])
+                raise InputError("velocities", self._cannot_move(j))
             self.obstacle_velocities = v.copy()
         self.version += 1
         if positions is None:
@@ -280,11 +281,18 @@ class World:
             if not group.movable:
                 if np.all(np.isnan(rows)):
                     continue
-                raise InputError("positions", "a half-space or point cloud cannot move "
-                                 "(World.update_points replaces a cloud)")
+                raise InputError("positions", self._cannot_move(offset - group.count))
             if not np.all(np.isfinite(rows)):
                 raise InputError("positions", "must be finite numbers [m]")
             group.set_positions(rows)
+
+    def _cannot_move(self, j: int) -> str:
+        """The message for obstacle j, a half-space or a point cloud, asked to move."""
+        _, g, _ = self._locate(j, "obstacles")
+        if type(self.obstacles[g]) is Points:
+            return (f"{self.label(j)} is a point cloud, which cannot move (its points have "
+                    "no velocity; World.update_points replaces them)")
+        return "a half-space cannot move"
 
     def _fixed_rows(self) -> np.ndarray:
         """(M,) which obstacles belong to groups that cannot move."""
