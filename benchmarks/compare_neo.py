@@ -626,25 +626,17 @@ def run_suite(path: str, out: str, limit: int | None, variants: Sequence[str],
     resumes where it stopped (rows already there are not run again); the parquet is
     written from it at the end, in (scene, variant) order.
     """
-    import json
-
-    from newtonapf.bench.draw import draw_scene
-    from newtonapf.bench.suite import load_suite
+    from newtonapf.bench.scene_loop import RowLog, drawn_scenes, map_jobs
     from newtonapf.bench.table import write_parquet
 
-    suite = load_suite(path)
-    n = suite.count if limit is None else min(limit, suite.count)
-    journal = Path(out + ".jsonl")
-    done: dict[str, dict[str, Any]] = {}
-    if journal.is_file():
-        for line in journal.read_text().splitlines():
-            if line.strip():
-                r = json.loads(line)
-                done[r["id"]] = r
+    suite, drawn = drawn_scenes(path, limit)
+    n = len(drawn)
+    log = RowLog(out + ".jsonl")
+    done = log.rows
     jobs, ids = [], []
     skipped = 0
-    for i in range(n):
-        d = draw_scene(suite.family, suite.params, suite.seed, i)
+    for d in drawn:
+        i = d.index
         if d.scene.get("robot", {}).get("model") != "panda":
             skipped += 1
             continue
@@ -656,24 +648,10 @@ def run_suite(path: str, out: str, limit: int | None, variants: Sequence[str],
             if run_id not in done:
                 jobs.append(({**identity, "id": run_id}, d.scene, variant, v_index))
     t0 = time.perf_counter()
-    journal.parent.mkdir(parents=True, exist_ok=True)
-    with journal.open("a") as f:
-        def keep(row: dict[str, Any]) -> None:
-            done[row["id"]] = row
-            f.write(json.dumps(row) + "\n")
-            f.flush()
-            print(f"{row['id']}: {row['status']}, {row.get('violations')} violations, "
-                  f"{row.get('wall_seconds', 0.0):.0f} s", file=sys.stderr, flush=True)
-
-        if workers > 1:
-            from concurrent.futures import ProcessPoolExecutor
-
-            with ProcessPoolExecutor(workers) as ex:
-                for row in ex.map(neo_suite_row, jobs):
-                    keep(row)
-        else:
-            for job in jobs:
-                keep(neo_suite_row(job))
+    for row in map_jobs(neo_suite_row, jobs, workers):
+        log.append(row)
+        print(f"{row['id']}: {row['status']}, {row.get('violations')} violations, "
+              f"{row.get('wall_seconds', 0.0):.0f} s", file=sys.stderr, flush=True)
     rows = sorted((done[i] for i in ids), key=lambda r: (r["scene"], r["variant"]))
     write_parquet(rows, Path(out))
     failed = sum(r["status"] != "ok" for r in rows)

@@ -1543,15 +1543,6 @@ def classify(
 # ---------------------------------------------------------------------------------------
 
 
-def _suite_scenes(path: str, limit: int | None) -> tuple[Any, list[Any]]:
-    from newtonapf.bench.draw import draw_scene
-    from newtonapf.bench.suite import load_suite
-
-    suite = load_suite(path)
-    n = suite.count if limit is None else min(limit, suite.count)
-    return suite, [draw_scene(suite.family, suite.params, suite.seed, i) for i in range(n)]
-
-
 def _job(args: tuple[int, dict[str, Any], float, int, int, bool]) -> dict[str, Any]:
     index, table, budget, seed, max_rollouts, with_motion = args
     v = classify(table, budget_s=budget, seed=seed, max_rollouts=max_rollouts)
@@ -1596,17 +1587,13 @@ def main(argv: list[str] | None = None) -> int:
         if len(args.inputs) != 1:
             print("error: --out takes one suite file", file=sys.stderr)
             return 2
-        suite, drawn = _suite_scenes(args.inputs[0], args.limit)
+        from newtonapf.bench.scene_loop import drawn_scenes, map_jobs
+
+        suite, drawn = drawn_scenes(args.inputs[0], args.limit)
         jobs = [(d.index, d.scene, args.budget, args.seed, args.max_rollouts, args.motions)
                 for d in drawn]
         t0 = time.perf_counter()
-        if args.workers > 1:
-            from concurrent.futures import ProcessPoolExecutor
-
-            with ProcessPoolExecutor(args.workers) as ex:
-                rows = list(ex.map(_job, jobs))
-        else:
-            rows = [_job(j) for j in jobs]
+        rows = list(map_jobs(_job, jobs, args.workers))
         counts = {v: sum(r["verdict"] == v for r in rows) for v in VERDICTS}
         doc = {
             "suite": suite.name, "family": suite.family.name, "seed": suite.seed,
