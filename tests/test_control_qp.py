@@ -2,12 +2,16 @@
 
 The problem: minimise ``1/2 sum w (x - x0)^2 + sum mu max(0, b - a x)`` within a box.
 proxsuite solves the same problem written with one slack per row; its solution is the
-reference. Feasible problems are built around a point that meets every row strictly, so
-they are feasible by construction; infeasible ones carry rows that ask for more than the
-box allows.
+reference. The random problems are those ``benchmarks/bench_qp.py`` times
+(``bench_qp.problem``): feasible ones are built around a point that meets every row
+strictly, so they are feasible by construction; infeasible ones carry rows that ask for
+more than the box allows.
 """
 
 from __future__ import annotations
+
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,53 +19,23 @@ import pytest
 from newtonapf.kernels import qp
 
 proxsuite = pytest.importorskip("proxsuite")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import bench_qp  # noqa: E402  (the random problems: benchmarks/bench_qp.py's generator)
 
 
 def _proxsuite(x0, w, lo, hi, a, b, mu):
-    """The problem with slacks s >= 0, a x + s >= b, in proxsuite's dense ProxQP."""
-    n, m = x0.size, b.size
-    big = n + m
-    h = np.zeros((big, big))
-    h[:n, :n] = np.diag(w)
-    g = np.concatenate((-w * x0, mu))
-    c = np.vstack((np.hstack((a, np.eye(m))), np.eye(big)))
-    lower = np.concatenate((b, lo, np.zeros(m)))
-    upper = np.concatenate((np.full(m, 1e20), hi, np.full(m, 1e20)))
-    solver = proxsuite.proxqp.dense.QP(big, 0, c.shape[0])
-    solver.settings.eps_abs = 1e-11
-    solver.settings.eps_rel = 0.0
-    solver.settings.max_iter = 100_000
-    solver.settings.verbose = False
-    solver.init(h, g, None, None, c, lower, upper)
-    solver.solve()
-    assert solver.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
-    return solver.results.x[:n]
+    """The reference: the problem with slacks in proxsuite, solved tightly."""
+    x, _, solved = bench_qp.proxsuite_solve(x0, w, lo, hi, a, b, mu, eps_abs=1e-11,
+                                            max_iter=100_000)
+    assert solved
+    return x
 
 
 def _objective(x, x0, w, a, b, mu):
     return 0.5 * float(np.sum(w * (x - x0) ** 2)) + float(mu @ np.maximum(0.0, b - a @ x))
 
 
-def _problem(rng, feasible: bool):
-    """A filter-shaped problem: normalised rows, a box, x0 partly outside it."""
-    n = int(rng.integers(2, 10))
-    m = int(rng.integers(1, 25))
-    x0 = rng.uniform(-1.5, 1.5, n)
-    w = rng.uniform(0.2, 5.0, n)
-    lo, hi = -rng.uniform(0.3, 2.0, n), rng.uniform(0.3, 2.0, n)
-    a = rng.normal(size=(m, n))
-    a /= np.linalg.norm(a, axis=1)[:, None]
-    if feasible:
-        # Every row holds with a margin at a point inside the box.
-        inside = rng.uniform(0.8 * lo, 0.8 * hi)
-        b = a @ inside - rng.uniform(0.01, 0.5, m)
-    else:
-        b = rng.uniform(-0.5, 0.3, m)
-        k = max(1, m // 3)
-        b[:k] = np.abs(a[:k]) @ np.maximum(-lo, hi) + rng.uniform(0.1, 1.0, k)
-    # Hard-row penalties, as the filter's; some problems with mixed (soft) penalties.
-    mu = np.full(m, 1e4) if rng.random() < 0.6 else rng.choice([10.0, 1e4], m)
-    return x0, w, lo, hi, a, b, mu
+_problem = bench_qp.problem
 
 
 def _solve(x0, w, lo, hi, a, b, mu, lam=None):
