@@ -27,34 +27,26 @@ Usage: ``python benchmarks/bench_iteration.py [--repeat 2000] [--runs 3]
 
 from __future__ import annotations
 
-import os
+# isort: off
+import one_core  # first: one BLAS thread before numpy; benchmarks/ importable
+# isort: on
 
-# One core, as the targets are stated. Must be set before numpy is imported.
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+import argparse
+import sys
+from importlib.resources import files
 
-import argparse  # noqa: E402
-import sys  # noqa: E402
-from importlib.resources import files  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-import numpy as np  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_planar import (  # noqa: E402
-    machine,
-    numba_version,
+import numpy as np
+from bench_planar import (
     scene,
     seconds_per_iteration,
     test2_scene,
     time_iteration,
     with_backend,
 )
-from bench_spatial import cases  # noqa: E402
+from bench_spatial import cases
 
-from newtonapf.kinematics.pinocchio_robot import coal, pin  # noqa: E402
-from newtonapf.scene.load import load_scene  # noqa: E402
-from newtonapf.solver.run import SolverSettings  # noqa: E402
+from newtonapf.scene.load import load_scene
+from newtonapf.solver.run import SolverSettings
 
 TARGETS = {
     "planar 15 x 10: one Newton iteration": 30.0,
@@ -131,8 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--iterations", type=int, default=100,
                    help="iterations of the 200- and 40-link runs")
     args = p.parse_args(argv)
-    print(f"Machine: {machine()}, numba {numba_version()}, pinocchio {pin.__version__}, "
-          f"coal {coal.__version__}")
+    print(one_core.versions_line())
     print("Issue 17 planner targets, both backends in this run (medians [us]):\n")
     print("| case | compiled | NumPy reference | ref / compiled | vs T2 ref | target | met "
           "| |")

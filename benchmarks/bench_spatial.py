@@ -46,36 +46,29 @@ functions of the iiwa14 Newton iteration by own time (cProfile).
 
 from __future__ import annotations
 
-import os
+# isort: off
+import one_core  # first: one BLAS thread before numpy; benchmarks/ importable
+# isort: on
 
-# One core, as the targets are stated: a multi-threaded BLAS only adds contention on
-# matrices this small. Must be set before numpy is imported.
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+import argparse
+import cProfile
+import io
+import pstats
+import sys
+from pathlib import Path
 
-import argparse  # noqa: E402
-import cProfile  # noqa: E402
-import io  # noqa: E402
-import pstats  # noqa: E402
-import sys  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-import numpy as np  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_planar import (  # noqa: E402
+import numpy as np
+from bench_planar import (
     RHO0,
     RHO1,
-    machine,
     median_us,
-    numba_version,
     seconds_per_iteration,
     time_iteration,
     with_backend,
 )
 
-from newtonapf.defaults import default_k_rep  # noqa: E402
-from newtonapf.fields import (  # noqa: E402
+from newtonapf.defaults import default_k_rep
+from newtonapf.fields import (
     Barrier,
     Field,
     JointLimitRepulsion,
@@ -83,15 +76,15 @@ from newtonapf.fields import (  # noqa: E402
     PositionAttraction,
     SelfCollisionRepulsion,
 )
-from newtonapf.geometry.coal_obstacles import Boxes  # noqa: E402
-from newtonapf.geometry.obstacles import Spheres  # noqa: E402
-from newtonapf.geometry.proximity import World  # noqa: E402
-from newtonapf.kinematics.chain import spatial_chain  # noqa: E402
-from newtonapf.kinematics.pinocchio_robot import PinocchioRobot, coal, pin  # noqa: E402
-from newtonapf.problem import Problem  # noqa: E402
-from newtonapf.robots import load_robot  # noqa: E402
-from newtonapf.solver.newton import newton_step  # noqa: E402
-from newtonapf.solver.run import default_damping  # noqa: E402
+from newtonapf.geometry.coal_obstacles import Boxes
+from newtonapf.geometry.obstacles import Spheres
+from newtonapf.geometry.proximity import World
+from newtonapf.kinematics.chain import spatial_chain
+from newtonapf.kinematics.pinocchio_robot import PinocchioRobot
+from newtonapf.problem import Problem
+from newtonapf.robots import load_robot
+from newtonapf.solver.newton import newton_step
+from newtonapf.solver.run import default_damping
 
 SELF_RHO0, SELF_RHO1 = 0.01, 0.05
 """Self-collision forbidden and influence distances [m]."""
@@ -317,8 +310,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--repeat", type=int, default=2000)
     p.add_argument("--profile", action="store_true", help="profile the iiwa14 iteration")
     args = p.parse_args(argv)
-    print(f"Machine: {machine()}, pinocchio {pin.__version__}, coal {coal.__version__}, "
-          f"numba {numba_version()}")
+    print(one_core.versions_line())
     scenes = cases()
     print("Issue 6 and 17 targets, both backends in this run (medians; ratio = NumPy reference / "
           "compiled):\n")
