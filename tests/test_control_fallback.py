@@ -10,6 +10,7 @@ the goal, with every tick clear.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -166,3 +167,48 @@ def test_simulate_json_has_the_fallback_keys(tmp_path: Path, capsys) -> None:
     assert s["fallback_used"] is False and s["replans"] == 0
     assert s["global_planning_time"] is None and s["global_path_length"] is None
     capsys.readouterr()
+
+
+# -- the planning thread's own problem, for every kind of scene ---------------------------
+
+FRESH_SCENES = ("iiwa_spheres.toml", "iiwa_pose.toml", "iiwa_sweep.toml", "panda_crossing.toml",
+                "planar_dynamic.toml")
+"""A position goal (its config has ``goal.orientation = None``), a pose goal, spheres on a
+path (the config has their ``center`` too), a ``[control]`` table, a planar scene."""
+
+
+@pytest.mark.parametrize("name", FRESH_SCENES)
+def test_the_planning_threads_problem_is_the_scenes_own(name: str) -> None:
+    from newtonapf.scene.load import load_scene
+
+    scene = load_scene(Path(__file__).resolve().parents[1] / "scenes" / name)
+    fresh = scene.fresh_problem()
+    assert fresh is not scene.problem
+    rng = np.random.default_rng(7)
+    for q in (scene.q0, scene.q0 + rng.uniform(-0.2, 0.2, scene.q0.shape)):
+        a, b = scene.problem.evaluate(q), fresh.evaluate(q)
+        assert a.value == b.value
+        np.testing.assert_array_equal(a.clearance.pairs, b.clearance.pairs)
+        np.testing.assert_array_equal(a.clearance.self_pairs, b.clearance.self_pairs)
+    np.testing.assert_array_equal(scene.problem.world.obstacle_positions(),
+                                  fresh.world.obstacle_positions())
+    np.testing.assert_array_equal(scene.problem.attraction.goal, fresh.attraction.goal)
+
+
+def test_a_spatial_position_goal_gets_a_plan_from_the_background_planner() -> None:
+    """The published dynamic suite's scenes: an arm, spheres, a position goal."""
+    from newtonapf.planning.background import BackgroundPlanner
+    from newtonapf.planning.global_plan import REASONS
+    from newtonapf.planning.snapshot import WorldSnapshot
+    from newtonapf.scene.load import load_scene
+
+    scene = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "iiwa_spheres.toml")
+    settings = dataclasses.replace(scene.settings, fallback="ompl", global_time=5.0)
+    planner = BackgroundPlanner(scene.fresh_problem, settings)
+    try:
+        plan = planner.submit(scene.q0, WorldSnapshot.take(scene.problem)).result(timeout=120)
+    finally:
+        planner.close()
+    assert plan.reason in REASONS
+    assert plan.found
+    assert first_unsafe_segment(scene.problem, plan.path) is None

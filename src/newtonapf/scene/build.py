@@ -40,6 +40,7 @@ from newtonapf.kinematics.planar import PlanarChain
 from newtonapf.problem import Problem
 from newtonapf.scene import schema
 from newtonapf.scene.motion import (
+    REFERENCE_KEY,
     ControlSettings,
     MotionSpec,
     check_control,
@@ -471,7 +472,7 @@ class Scene:
     def fresh_problem(self) -> Problem:
         """A new problem of this scene, sharing nothing with :attr:`problem` (t = 0)."""
         table = {k: v for k, v in self.config.items() if k != "control"}
-        return scene_from_dict(copy.deepcopy(table), self.name, self.path).problem
+        return scene_from_dict(loadable(table), self.name, self.path).problem
 
     def with_overrides(
         self, method: str | None = None, step: str | None = None, **solver_kw: Any
@@ -506,6 +507,29 @@ class Scene:
             goal["orientation_tolerance"] = solver["orientation_tolerance"]
         settings = build_settings(solver, goal["tolerance"])
         return dataclasses.replace(self, settings=settings, config=config)
+
+
+def loadable(config: Mapping[str, Any]) -> dict[str, Any]:
+    """A normalised config (:attr:`Scene.config`) as a table the loader takes again.
+
+    The config writes None for the keys a scene left out (a position goal's
+    ``goal.orientation``, ``control.max_joint_velocity``...) and an obstacle on a
+    ``path`` with the point the path starts at (``center``...); the loader refuses both
+    (TOML has no None; a path replaces that key) and takes their absence for the same
+    scene. Returns a deep copy without them.
+    """
+    def strip(v: Any) -> Any:
+        if isinstance(v, Mapping):
+            return {k: strip(x) for k, x in v.items() if x is not None}
+        if isinstance(v, list):
+            return [strip(x) for x in v]
+        return copy.deepcopy(v)
+
+    table = strip(config)
+    for obstacle in table.get("obstacles", []):
+        if isinstance(obstacle, dict) and "path" in obstacle:
+            obstacle.pop(REFERENCE_KEY.get(obstacle.get("type"), ""), None)
+    return table
 
 
 def scene_from_dict(
