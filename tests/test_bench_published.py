@@ -44,3 +44,15 @@ def test_published_summary_is_the_report_of_its_rows(folder: Path) -> None:
     plots = re.findall(r"\]\(([^)]+\.png)\)", text)
     assert plots and all((folder / p).is_file() for p in plots)
     assert report_text(suite, rows, plots) == text
+
+
+@pytest.mark.parametrize("name", ["planar_random", "spatial_random"])
+def test_a_fallback_suite_draws_its_parent_suites_scenes(name: str) -> None:
+    """``<suite>_fallback`` is the parent's scenes with the fallback's three variants only."""
+    parent = load_suite(ROOT / "suites" / f"{name}.toml")
+    child = load_suite(ROOT / "suites" / f"{name}_fallback.toml")
+    assert (child.family.name, child.seed, child.params, child.timeout, child.count) == \
+        (parent.family.name, parent.seed, parent.params, parent.timeout, parent.count)
+    want = {v.label: v.overrides for v in parent.variants
+            if v.label in ("newton", "newton+ompl", "ompl")}
+    assert {v.label: v.overrides for v in child.variants} == want
