@@ -46,13 +46,18 @@ def test_published_summary_is_the_report_of_its_rows(folder: Path) -> None:
     assert report_text(suite, rows, plots) == text
 
 
-@pytest.mark.parametrize("name", ["planar_random", "spatial_random"])
+@pytest.mark.parametrize("name", ["planar_random", "spatial_random", "dynamic"])
 def test_a_fallback_suite_draws_its_parent_suites_scenes(name: str) -> None:
-    """``<suite>_fallback`` is the parent's scenes with the fallback's three variants only."""
+    """``<suite>_fallback`` is the parent's scenes with the fallback's variants only."""
     parent = load_suite(ROOT / "suites" / f"{name}.toml")
     child = load_suite(ROOT / "suites" / f"{name}_fallback.toml")
     assert (child.family.name, child.seed, child.params, child.timeout, child.count) == \
         (parent.family.name, parent.seed, parent.params, parent.timeout, parent.count)
-    want = {v.label: v.overrides for v in parent.variants
-            if v.label in ("newton", "newton+ompl", "ompl")}
-    assert {v.label: v.overrides for v in child.variants} == want
+    variants = {v.label: v.overrides for v in child.variants}
+    if name == "dynamic":  # the controller without and with the fallback
+        plain = next(v.overrides for v in parent.variants if v.label == "controller newton")
+        assert variants == {"controller newton": plain,
+                            "controller newton+ompl": {**plain, "solver.fallback": "ompl"}}
+    else:
+        assert variants == {v.label: v.overrides for v in parent.variants
+                            if v.label in ("newton", "newton+ompl", "ompl")}

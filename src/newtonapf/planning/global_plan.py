@@ -173,8 +173,7 @@ def plan_path(
     stalled local run: OMPL then gets up to :data:`START_STATES` of its rows as start
     states and may branch off at any of them, and the path follows the route up to
     there. (Test 1's local run wraps round the obstacles and stalls beside them; from
-    its start or its end RRTConnect found nothing in 20 s, from halfway along it, a
-    path in under a second.)
+    its rows RRTConnect found a path in round 5, after 31 s of CPU: docs/planning.md.)
 
     Args:
         problem: The problem; its obstacles must stay where they are while it plans
