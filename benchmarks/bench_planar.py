@@ -259,14 +259,20 @@ def target_rows(repeat: int, iterations: int):
     yield keys[5], row[0], row[1], f"{r.iterations} it, {r.reason}"
 
 
-def machine() -> str:
-    """One line naming the machine and the versions."""
-    cpu = platform.processor() or platform.machine()
+def cpu_name(default: str | None = None) -> str:
+    """The CPU's model name from /proc/cpuinfo, else ``default`` (the platform's)."""
+    cpu = default or platform.processor() or platform.machine()
     try:
         with open("/proc/cpuinfo") as f:
             cpu = next(line.split(":", 1)[1].strip() for line in f if "model name" in line)
     except (OSError, StopIteration):
         pass
+    return cpu
+
+
+def machine() -> str:
+    """One line naming the machine and the versions."""
+    cpu = cpu_name()
     return (
         f"{cpu}, {os.cpu_count()} cores, {os.environ.get('OPENBLAS_NUM_THREADS')} BLAS "
         f"thread; Python {platform.python_version()}, "

@@ -494,12 +494,9 @@ def machine() -> str:
     """One line naming the machine and the versions."""
     from importlib.metadata import PackageNotFoundError, version
 
-    cpu = platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next(line.split(":", 1)[1].strip() for line in f if "model name" in line)
-    except (OSError, StopIteration):
-        pass
+    from bench_planar import cpu_name
+
+    cpu = cpu_name(platform.machine())
     names = ("numpy", "roboticstoolbox-python", "spatialgeometry", "qpsolvers", "quadprog",
              "coal", "pin")
     vers = []
