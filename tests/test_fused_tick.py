@@ -103,30 +103,28 @@ def test_spatial_fused_tick_equals_the_python_tick_among_boxes():
     _assert_same(a, b)
 
 
-def test_a_moving_sphere_equals_too():
+def _sweeping_sphere(allow: str | None = None):
+    """Both ticks on iiwa_spheres with its first sphere moving at 0.6 m/s along -y."""
     pytest.importorskip("pinocchio")
     scene = load_scene("scenes/iiwa_spheres.toml")
     problem = scene.problem
+    if allow is not None:
+        problem.world.allow(allow, 0)
     start = problem.world.obstacle_positions()
     motion = WorldMotion(problem.world,
                          {0: ConstantVelocity(start[0], np.array([0.0, -0.6, 0.0]))})
-    a, b = _both(problem, motion, scene.q0, 120, 100.0)
-    _assert_same(a, b)
+    return _both(problem, motion, scene.q0, 120, 100.0)
+
+
+def test_a_moving_sphere_equals_too():
+    _assert_same(*_sweeping_sphere())
 
 
 def test_an_allowed_moving_sphere_equals_too():
     # The sphere sweeps past the hand, which may touch it: neither tick builds a hard
     # or a soft row for that pair (the Python filter reads World.allowed, the fused
     # tick the obstacle table's flags), and both make the same decisions.
-    pytest.importorskip("pinocchio")
-    scene = load_scene("scenes/iiwa_spheres.toml")
-    problem = scene.problem
-    problem.world.allow("iiwa_link_[67]", 0)
-    start = problem.world.obstacle_positions()
-    motion = WorldMotion(problem.world,
-                         {0: ConstantVelocity(start[0], np.array([0.0, -0.6, 0.0]))})
-    a, b = _both(problem, motion, scene.q0, 120, 100.0)
-    _assert_same(a, b)
+    _assert_same(*_sweeping_sphere(allow="iiwa_link_[67]"))
 
 
 def test_a_joint_held_at_its_room_equals_too():

@@ -228,7 +228,7 @@ def _recovery(q, org, axes, seg_a, seg_b, capj, caps, orho, srho, obst, hull, pa
 
 @njit(cache=True, nogil=True)
 def _direction(q, org, axes, seg_a, seg_b, ee, orho, srho, nrows, caps, capj, obst, hull,
-               pairs, fkind, fpar, flim, lim, sc, cfg, mem, d, room_lo, room_hi):
+               pairs, fkind, fpar, flim, sc, cfg, mem, d, room_lo, room_hi):
     """The method's raw direction with its memory into ``d``; False on a numerical failure."""
     n = q.shape[0]
     method = int(cfg[tc.CFG_METHOD])
@@ -422,7 +422,7 @@ def tick(q, jp, jax, caps, capj, eep, lim, obst, hull, pairs, fkind, fpar, flim,
         info[0] = tc.RECOVERY
         return ev
     if not _direction(q, org, axes, seg_a, seg_b, ee, orho, srho, nrows, caps, capj, obst,
-                      hull, pairs, fkind, fpar, flim, lim, sc, cfg, mem, d,
+                      hull, pairs, fkind, fpar, flim, sc, cfg, mem, d,
                       room_lo, room_hi):
         tc.failed(cfg, mem)
         target[:] = 0.0
