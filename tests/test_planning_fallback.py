@@ -238,3 +238,50 @@ def test_ctrl_c_during_the_fallback_ends_the_run_interrupted(tmp_path: Path) -> 
     assert "Traceback" not in err and "leaked" not in err
     doc = json.loads(summ.read_text())
     assert doc["reason"] == "interrupted" and doc["fallback_used"] is True
+
+
+def test_rounds_alternate_between_the_route_and_the_start_alone(monkeypatch) -> None:
+    """Round 1 from the stalled route's rows, round 2 from its first row alone, ..."""
+    from newtonapf.planning import global_plan
+
+    calls = []
+    real = global_plan.query
+
+    def spy(checker, lower, upper, starts, goals, *args, **kwargs):
+        calls.append([np.array(s) for s in starts])
+        return real(checker, lower, upper, starts, goals, *args, **kwargs)
+
+    monkeypatch.setattr(global_plan, "query", spy)
+    monkeypatch.setattr(global_plan, "CHECKS_FIRST", 1)  # every round gives up at once
+    scene = u_trap(global_time=3.0)
+    local = solve(scene.problem, scene.q0, dataclasses.replace(scene.settings, fallback="none"))
+    route = local.q
+    gp = global_plan.plan_path(scene.problem, route, scene.settings)
+    assert len(calls) >= 4
+    for k, starts in enumerate(calls, start=1):
+        if k % global_plan.START_ONLY == 0:
+            assert len(starts) == 1 and np.array_equal(starts[0], route[0])
+        else:
+            assert len(starts) > 1 and np.array_equal(starts[0], route[0])
+    assert gp.rounds >= len(calls)
+
+
+def test_a_scene_the_route_misleads_is_planned_from_the_start_alone() -> None:
+    """planar_random scene 14: from the stalled route's rows RRTConnect found nothing in
+    10 s of CPU (2026-12-20, 4 rounds); the start-only round 4 finds a path.
+
+    Rounds count checks, not seconds: with a large budget the outcome is the seed's.
+    """
+    from newtonapf.bench.draw import draw_scene
+    from newtonapf.bench.suite import load_suite
+    from newtonapf.planning.global_plan import plan_path
+
+    suite = load_suite(ROOT / "suites" / "planar_random_fallback.toml")
+    scene = scene_from_dict(draw_scene(suite.family, suite.params, suite.seed, 14).scene)
+    local = solve(scene.problem, scene.q0, scene.settings)
+    assert local.reason == "stagnation"
+    gp = plan_path(scene.problem, local.q, dataclasses.replace(scene.settings,
+                                                               global_time=120.0))
+    assert gp.found and gp.rounds <= 4
+    assert first_unsafe_segment(scene.problem, gp.path) is None
+    assert np.array_equal(gp.path[0], scene.q0)

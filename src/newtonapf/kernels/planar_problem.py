@@ -19,6 +19,7 @@ from newtonapf.fields.repulsion import ObstacleRepulsion
 from newtonapf.fields.self_collision import SelfCollisionRepulsion
 from newtonapf.kernels import barrier as kb
 from newtonapf.kernels import planar as kp
+from newtonapf.kernels import validity as kv
 from newtonapf.kernels.pool import RowPool
 from newtonapf.kernels.views import KernelProximity, make_clearance, make_evaluation
 from newtonapf.kinematics.planar import PlanarState
@@ -180,7 +181,7 @@ class PlanarKernel:
 
     def kernels(self) -> list:
         """The njit functions this evaluator calls (for the compile notice)."""
-        return [kp.evaluate, kp.model, kp.step_check]
+        return [kp.evaluate, kp.model, kp.step_check, kv.planar_state, kv.planar_motion]
 
     def warm_up(self) -> None:
         """Compile (or load) every kernel now, so no run ever times a compilation."""
@@ -189,6 +190,7 @@ class PlanarKernel:
         self.model(ev, True)
         self.model(ev, False)
         self.step_clear(ev, np.zeros(self.nq), 1)
+        self.motion_valid(q, q, 1)
 
     def evaluate(self, q: np.ndarray, value: bool = True):
         """See :meth:`newtonapf.problem.Problem.evaluate`."""
@@ -234,3 +236,22 @@ class PlanarKernel:
             np.array(c.links, dtype=float), np.array(c.self_pairs, dtype=float), self.chain,
             self.base, self.cum, self.obst, self.pairs, self.sc,
         )
+
+    def state_valid(self, q: np.ndarray) -> bool:
+        """Whether ``q`` (nq,) [rad] is safe: ``evaluate(q).clearance.safe``, in one call."""
+        self._sync()
+        return bool(kv.planar_state(_checked(q, self.nq), self.chain, self.base, self.obst,
+                                    self.pairs, self.sc))
+
+    def motion_valid(self, q_a: np.ndarray, q_b: np.ndarray, max_evals: int) -> tuple[bool, int]:
+        """Whether the straight segment ``q_a -> q_b`` (nq,) [rad] is clear, in one call.
+
+        See :mod:`newtonapf.kernels.validity`. Returns the answer and the distance
+        queries made.
+        """
+        self._sync()
+        valid, evals = kv.planar_motion(
+            _checked(q_a, self.nq), _checked(q_b, self.nq), int(max_evals), self.chain,
+            self.base, self.cum, self.obst, self.pairs, self.sc,
+        )
+        return bool(valid), int(evals)

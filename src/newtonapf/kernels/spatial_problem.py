@@ -20,6 +20,7 @@ from newtonapf.fields.joint_limits import JointLimitRepulsion
 from newtonapf.fields.repulsion import ObstacleRepulsion
 from newtonapf.fields.self_collision import SelfCollisionRepulsion
 from newtonapf.kernels import spatial as ks
+from newtonapf.kernels import validity as kv
 from newtonapf.kernels.obstacle_pack import ObstaclePacker
 from newtonapf.kernels.planar_problem import _checked, _configuration, _refuse, pack_fields
 from newtonapf.kernels.pool import RowPool
@@ -226,7 +227,7 @@ class SpatialKernel:
 
     def kernels(self) -> list:
         """The njit functions this evaluator calls (for the compile notice)."""
-        return [ks.evaluate, ks.model, ks.step_check]
+        return [ks.evaluate, ks.model, ks.step_check, kv.spatial_state, kv.spatial_motion]
 
     def warm_up(self) -> None:
         """Compile (or load) every kernel now, so no run ever times a compilation."""
@@ -235,6 +236,7 @@ class SpatialKernel:
         self.model(ev, True)
         self.model(ev, False)
         self.step_clear(ev, np.zeros(self.nq), 1)
+        self.motion_valid(q, q, 1)
 
     def evaluate(self, q: np.ndarray, value: bool = True):
         """See :meth:`newtonapf.problem.Problem.evaluate`."""
@@ -287,3 +289,25 @@ class SpatialKernel:
             self.jp, self.jax, self.caps, self.capj, self.eep, self.lim, self.obst,
             self.hull, self.pairs, self.sc, self.reach, self.after, self.support,
         )
+
+    def state_valid(self, q: np.ndarray) -> bool:
+        """Whether ``q`` (nq,) [rad] is safe: ``evaluate(q).clearance.safe``, in one call."""
+        self._sync()
+        return bool(kv.spatial_state(
+            _checked(q, self.nq), self.jp, self.jax, self.caps, self.capj, self.eep,
+            self.lim, self.obst, self.hull, self.pairs, self.sc,
+        ))
+
+    def motion_valid(self, q_a: np.ndarray, q_b: np.ndarray, max_evals: int) -> tuple[bool, int]:
+        """Whether the straight segment ``q_a -> q_b`` (nq,) [rad] is clear, in one call.
+
+        See :mod:`newtonapf.kernels.validity`. Returns the answer and the distance
+        queries made.
+        """
+        self._sync()
+        valid, evals = kv.spatial_motion(
+            _checked(q_a, self.nq), _checked(q_b, self.nq), int(max_evals), self.jp,
+            self.jax, self.caps, self.capj, self.eep, self.lim, self.obst, self.hull,
+            self.pairs, self.sc, self.reach, self.after, self.support,
+        )
+        return bool(valid), int(evals)

@@ -12,11 +12,13 @@
 It works in rounds, so that an easy query stays cheap and a hard one gets what it
 needs. Round k wants ``GOALS_FIRST * 2^k`` goal configurations (at most
 :data:`GOALS_MAX`) and gives the planner ``CHECKS_FIRST * 2^k`` motion checks, with a
-fresh planner seeded from ``solver.seed`` and k. Counting checks instead of seconds
-keeps a round's outcome independent of the machine's speed: with the same seed, the
-same inputs give the same path, unless the budget ``solver.global_time`` (over all
-rounds, CPU seconds of the planning thread: :mod:`newtonapf.planning.budget`) runs out
-first.
+fresh planner seeded from ``solver.seed`` and k. When the start is a route (a stalled
+local run), rounds alternate between the route's rows as start states (rounds 1, 3,
+...) and the start alone (rounds 2, 4, ...): see :data:`START_ONLY`. Counting checks
+instead of seconds keeps a round's outcome independent of the machine's speed: with the
+same seed, the same inputs give the same path, unless the budget
+``solver.global_time`` (over all rounds, CPU seconds of the planning thread:
+:mod:`newtonapf.planning.budget`) runs out first.
 """
 
 from __future__ import annotations
@@ -57,6 +59,16 @@ at a cost: on 30 published ``planar_random`` scenes Newton fails, both solved 27
 
 START_STATES = 16
 """Most rows of a start route handed to OMPL as start states."""
+
+START_ONLY = 2
+"""Every START_ONLY-th round plans from the route's first row alone.
+
+A stalled route's rows help when the field got most of the way, as in Test 1, whose
+path branches off the route; they hurt when the field ran into a pocket, whose rows
+then root the tree where the field could not leave. On 3 of the 8 planar_random
+scenes the fallback failed in 10 s from the route (2026-12-20, docs/planning.md),
+planning from the start alone found a path in 4 to 7 s.
+"""
 
 CHECKS_FIRST = 2000
 """Motion checks of the first round's planner; each round doubles it."""
@@ -198,6 +210,14 @@ def plan_path(
     rng = np.random.default_rng(np.random.SeedSequence([settings.seed, 0x60A1]))
     starts = start_indices(route)
     goals = GoalSampler(problem, checker, settings, lower, upper, unlimited, route[starts], rng)
+    # The start-only rounds' own goals, seeded from the start as a plan from it alone
+    # would be (their random starts lie between it and uniform draws).
+    samplers = [goals]
+    if len(starts) > 1:
+        samplers.append(GoalSampler(
+            problem, checker, settings, lower, upper, unlimited, route[:1],
+            np.random.default_rng(np.random.SeedSequence([settings.seed, 0x60A1])),
+        ))
     spacing = SPACING * settings.max_step
 
     def cancelled() -> bool:
@@ -211,7 +231,8 @@ def plan_path(
     def done(reason: str, rounds: int, path: np.ndarray | None = None,
              raw: np.ndarray | None = None) -> GlobalPath:
         return GlobalPath(
-            reason, path, raw, time.perf_counter() - t0, len(goals.goals), goals.attempts,
+            reason, path, raw, time.perf_counter() - t0,
+            sum(len(g.goals) for g in samplers), sum(g.attempts for g in samplers),
             rounds, checker.states, checker.motions, settings.global_planner, settings.seed,
             ran[-1] if ran else None,
         )
@@ -223,17 +244,21 @@ def plan_path(
         if cancelled():
             return done("cancelled", rounds)
         want = min(GOALS_FIRST * 2**rounds, GOALS_MAX)
-        tries = 0
-        while len(goals.goals) < want and tries < IK_TRIES * want and not ended():
-            goals.attempt()
-            tries += 1
         rounds += 1
-        if not goals.goals:
+        # From the start alone every START_ONLY-th round (with a route to alternate).
+        alone = len(samplers) > 1 and rounds % START_ONLY == 0
+        roots, sampler = (starts[:1], samplers[1]) if alone else (starts, samplers[0])
+        tries = 0
+        while len(sampler.goals) < want and tries < IK_TRIES * want and not ended():
+            sampler.attempt()
+            tries += 1
+        if not sampler.goals:
             continue
         # Nearest first: RRTConnect roots its goal tree at the goals in this order.
-        order = sorted(goals.goals, key=lambda g: float(np.linalg.norm(g - route[-1])))
+        last = route[roots[-1]]
+        order = sorted(sampler.goals, key=lambda g: float(np.linalg.norm(g - last)))
         found = query(
-            checker, lower, upper, [route[i] for i in starts], order,
+            checker, lower, upper, [route[i] for i in roots], order,
             settings.global_planner, settings.seed * 1024 + rounds, budget,
             CHECKS_FIRST * 2 ** (rounds - 1), stop, simplify=True,
         )
@@ -241,7 +266,7 @@ def plan_path(
         if found.path is None or found.simplified is None:
             continue
         # The route up to the start state OMPL set off from, then OMPL's path.
-        branch = next(i for i in starts if np.array_equal(route[i], found.path[0]))
+        branch = next(i for i in roots if np.array_equal(route[i], found.path[0]))
         raw = np.concatenate([route[:branch], found.path])
         simplified = np.concatenate(
             [coarsen(checker, route[:branch + 1], spacing)[:-1], found.simplified]

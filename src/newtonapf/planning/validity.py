@@ -9,6 +9,11 @@ A motion ``q_a -> q_b`` is valid when the continuous step check
 (:func:`newtonapf.solver.safety.step_is_safe`) proves the whole straight segment clear.
 Sampling a segment at discrete steps is not enough: it can jump the thin forbidden zone
 around a point obstacle.
+
+With compiled kernels each question is one call (:mod:`newtonapf.kernels.validity`):
+the same distances and the same algorithm, without an
+:class:`~newtonapf.problem.Evaluation` built per query. On Test 1's fallback a motion
+check cost about 330 us through the evaluations, most of it Python.
 """
 
 from __future__ import annotations
@@ -53,6 +58,8 @@ class ConfigurationChecker:
         self.states = 0
         self.motions = 0
         self._cache: OrderedDict[bytes, Evaluation] = OrderedDict()
+        kernel = getattr(problem, "_kernel", None)
+        self._compiled = kernel if hasattr(kernel, "motion_valid") else None
 
     def evaluation(self, q: np.ndarray) -> Evaluation:
         """The clearances at ``q`` (nq,) [rad], from the cache when just computed."""
@@ -73,6 +80,8 @@ class ConfigurationChecker:
     def is_valid(self, q: np.ndarray) -> bool:
         """Whether ``q`` (nq,) [rad] is clear of every forbidden zone and joint limit."""
         self.states += 1
+        if self._compiled is not None:
+            return self._compiled.state_valid(q)
         return bool(self.evaluation(q).clearance.safe)
 
     def motion_is_valid(self, q_a: np.ndarray, q_b: np.ndarray) -> bool:
@@ -85,6 +94,8 @@ class ConfigurationChecker:
         Only the continuous check can accept a motion.
         """
         self.motions += 1
+        if self._compiled is not None:
+            return self._compiled.motion_valid(q_a, q_b, self.max_evals)[0]
         start = self.evaluation(q_a)
         if not start.clearance.safe:
             return False
