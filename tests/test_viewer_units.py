@@ -185,6 +185,26 @@ def test_pause_step_and_method_switch():
         loop.stop()
 
 
+def test_the_plan_button_plans_a_scene_built_from_a_table():
+    """A scene with no file (its config holds None for the goal's orientation) plans."""
+    import tomllib
+
+    from newtonapf.scene import scene_from_dict
+    from newtonapf.viewer.app import LiveViewer
+
+    with open(IIWA, "rb") as f:
+        table = tomllib.load(f)
+    scene = scene_from_dict(table)
+    assert scene.path is None and scene.config["goal"].get("orientation", 0) is None
+    with LiveViewer(scene, port=0) as v:
+        assert _wait(lambda: v.loop.snapshot.ticks > 10, 10)
+        v.loop.request_plan()
+        assert _wait(lambda: v.loop.snapshot.plan_path is not None
+                     or "fail" in v.loop.snapshot.plan_status
+                     or "error" in v.loop.snapshot.plan_status, 120), v.loop.snapshot
+        assert v.loop.snapshot.plan_path is not None, v.loop.snapshot.plan_status
+
+
 def test_the_plan_button_plans_off_the_loop_thread():
     scene = load_scene(IIWA)
     from newtonapf.viewer.app import LiveViewer

@@ -12,7 +12,7 @@ import numpy as np
 
 from newtonapf.errors import InputError
 from newtonapf.scene import load_scene
-from newtonapf.scene.build import Scene, scene_from_dict
+from newtonapf.scene.build import Scene, loadable, scene_from_dict
 from newtonapf.solver import solve
 from newtonapf.viewer.draw import SceneDrawer, on_move
 from newtonapf.viewer.geometry import Camera, bounds, frame_camera, quat_from_matrix
@@ -155,8 +155,10 @@ class LiveViewer(_Viewer):
         """Solve from the live state on a problem of its own (never the loop's)."""
         if self._plan_scene is None:
             s = self.scene
+            # The config holds None for the keys the scene left out (a position goal's
+            # orientation...), which the loader refuses: loadable drops them.
             self._plan_scene = (load_scene(s.path) if s.path is not None
-                                else scene_from_dict(s.config))
+                                else scene_from_dict(loadable(s.config), s.name))
         scene = self._plan_scene
         problem = scene.problem
         problem.world.update(references, np.zeros_like(references))
