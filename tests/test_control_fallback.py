@@ -20,6 +20,7 @@ import pytest
 
 from newtonapf.cli import main
 from newtonapf.control.route import (
+    END_TOLERANCE,
     WAYPOINT_SPACING,
     WAYPOINT_TOLERANCE,
     Route,
@@ -147,6 +148,55 @@ def test_a_route_passes_its_waypoints_within_the_tolerance_and_ends() -> None:
     for q in route.waypoints[route.index:]:  # the arm walks the route
         out = route.advance(q)
     assert out is None  # within the tolerance of the end: the route is done
+
+
+def test_a_route_is_followed_to_its_last_waypoint_not_only_near_it() -> None:
+    """The last waypoint is a configuration at the goal: the route ends at it."""
+    path = np.array([[0.0, 0.0], [1.0, 0.0]])
+    route = Route(path, np.array([0.0, 0.0]))
+    end = route.waypoints[-1]
+    for q in route.waypoints[:-1]:
+        route.advance(q)
+    near = end - np.array([0.5 * WAYPOINT_TOLERANCE, 0.0])  # a waypoint on the way: passed
+    assert np.array_equal(route.advance(near), end)
+    assert np.array_equal(route.advance(end - [2.0 * END_TOLERANCE, 0.0]), end)
+    assert route.advance(end - [0.5 * END_TOLERANCE, 0.0]) is None
+
+
+def stall_asked_at(where: list[float] | None, speed: float, leaves: float = math.inf):
+    """When the fallback asks for a plan for an arm held still at its start.
+
+    The moving circle of :func:`moving_trap` is put at ``where`` (or left where it is),
+    moving at ``speed`` [m/s] along y, and taken far away at time ``leaves`` [s].
+    """
+    scene = scene_from_dict(moving_trap())
+    fb = scene.controller().fallback
+    world = scene.problem.world
+    p0 = world.obstacle_positions().copy()
+    try:
+        fb.reset(0.0)
+        for k in range(int(3.0 * RATE)):
+            t = k / RATE
+            p, v = p0.copy(), np.zeros_like(p0)
+            p[-1] = where if where is not None and t < leaves else [5.0, 5.0]
+            v[-1] = [0.0, speed]
+            world.update(p, v)
+            fb.target(t, scene.q0)
+            fb.observe(0.8)  # the goal error never falls: no progress at all
+            if fb.asked:
+                return fb.asked[0]
+        return None
+    finally:
+        fb.close()
+
+
+def test_a_stall_waits_for_a_passing_obstacle_for_at_most_one_more_stall_time() -> None:
+    near = [0.1, 0.5]  # 0.05 m from the upright arm: inside rho1
+    assert stall_asked_at(near, 0.0) == pytest.approx(1.0)  # still: no wait
+    assert stall_asked_at([5.0, 5.0], 0.5) == pytest.approx(1.0)  # moving, far: no wait
+    assert stall_asked_at(near, 0.5) == pytest.approx(2.0)  # moving, near: one more
+    # It leaves the arm's reach at 1.45 s: the plan is asked for at the next look.
+    assert stall_asked_at(near, 0.5, leaves=1.45) == pytest.approx(1.5)
 
 
 def test_a_stall_time_not_above_zero_is_one_line_naming_the_key() -> None:

@@ -18,11 +18,11 @@ import pytest
 viser = pytest.importorskip("viser") if not os.environ.get("CI") else __import__("viser")
 
 from newtonapf.errors import InputError  # noqa: E402
+from newtonapf.fields.repulsion import influence_distance  # noqa: E402
 from newtonapf.scene import load_scene  # noqa: E402
 from newtonapf.scenes import __path__ as _scenes  # noqa: E402
 from newtonapf.viewer.app import LiveViewer, ReplayViewer  # noqa: E402
 from newtonapf.viewer.draw import OBSTACLE_COLOR  # noqa: E402
-from newtonapf.viewer.live import influence_distance  # noqa: E402
 from newtonapf.viewer.replay import read_trajectory  # noqa: E402
 from newtonapf.viewer.screenshot import find_chromium, launch, open_page  # noqa: E402
 from newtonapf.viewer.server import check_port  # noqa: E402

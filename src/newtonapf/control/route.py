@@ -13,8 +13,8 @@ instead of the method's direction (:meth:`~newtonapf.control.Controller.step`). 
 tracking law, the safety filter, the generator and the track check are the same on
 every tick. The route is cut into waypoints at most :data:`WAYPOINT_SPACING` apart in
 every joint; the arm passes one once within :data:`WAYPOINT_TOLERANCE` of it, and the
-method's own law takes over again within that of the route's last waypoint (a
-configuration at the goal). When the arm makes no progress toward its waypoint for
+method's own law takes over again within :data:`END_TOLERANCE` of the route's last
+waypoint (a configuration at the goal). When the arm makes no progress toward its waypoint for
 ``stall_time`` (something moved onto the route), it plans again from where it is
 (:attr:`RouteFallback.replans`), and the method's law runs until the new route arrives:
 pressed against what blocks the route, the arm is lifted off it by the field's repulsion
@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from newtonapf.errors import InputError
+from newtonapf.fields.repulsion import influence_distance
 from newtonapf.planning.background import BackgroundPlanner, PlanFuture
 from newtonapf.planning.global_plan import GlobalPath
 from newtonapf.planning.path import densify, path_length
@@ -55,7 +56,20 @@ WAYPOINT_SPACING = 0.05
 """Largest change of any joint between two waypoints of a followed route [rad]."""
 
 WAYPOINT_TOLERANCE = 0.1
-"""Joint-space distance [rad] within which a waypoint is passed (and the route's end reached)."""
+"""Joint-space distance [rad] within which a waypoint on the way is passed."""
+
+RECHECK = 0.1
+"""Time [s] after which a stall held back by a passing obstacle is looked at again."""
+
+END_TOLERANCE = 1e-3
+"""Joint-space distance [rad] within which the route's last waypoint is reached.
+
+The last waypoint is a configuration at the goal, so the route is followed to it, not
+to within :data:`WAYPOINT_TOLERANCE`: 0.1 rad short of it the arm can be 5 cm from
+the goal, in the local minimum the route was planned to leave, and the method's law
+would settle there again (the published ``dynamic_fallback`` sweep of 2026-12-20 had 9
+runs end by ``duration`` 1.5-6 cm from the goal, after 2-5 replans).
+"""
 
 
 class StallTimer:
@@ -71,10 +85,17 @@ class StallTimer:
         self.progress = float(progress)
         self.best = math.inf
         self.since = 0.0
+        self.deferred = 0.0
+        """How long the stall was put off since the last restart [s]."""
 
     def restart(self, t: float, value: float = math.inf) -> None:
         """Start again at time ``t`` [s] with ``value`` as the best."""
-        self.best, self.since = float(value), float(t)
+        self.best, self.since, self.deferred = float(value), float(t), 0.0
+
+    def defer(self, delay: float) -> None:
+        """Report the stall again ``delay`` [s] from now, not at once."""
+        self.since += delay
+        self.deferred += delay
 
     def update(self, t: float, value: float) -> bool:
         """Record ``value`` at time ``t`` [s]; True when stalled (no progress for stall_time)."""
@@ -111,13 +132,15 @@ class Route:
         """Pass every waypoint within :data:`WAYPOINT_TOLERANCE` of ``q``; the one to head for.
 
         Returns:
-            (nq,) the waypoint [rad], or None when ``q`` is within the tolerance of the
-            route's end (the route is done).
+            (nq,) the waypoint [rad], or None when ``q`` is within
+            :data:`END_TOLERANCE` of the route's last waypoint (the route is done).
         """
         while np.linalg.norm(self.waypoints[self.index] - q) < WAYPOINT_TOLERANCE:
             if self.last:
-                return None
+                break
             self.index += 1
+        if self.last and np.linalg.norm(self.waypoints[self.index] - q) < END_TOLERANCE:
+            return None
         return self.waypoints[self.index]
 
 
@@ -232,7 +255,8 @@ class RouteFallback:
         distance = float(np.linalg.norm(wp - q))
         if self.route.index != before:
             self._blocked.restart(t, distance)
-        elif self._blocked.update(t, distance) and not self.pending:
+        elif (self._blocked.update(t, distance) and not self.pending
+              and not self._deferred(self._blocked)):
             # Blocked: plan again from here, and hand the tick back to the method's law
             # meanwhile (its repulsion lifts the arm off whatever it was pressed against).
             self._ask(q)
@@ -246,7 +270,7 @@ class RouteFallback:
             return
         if goal_error < self.settings.tolerance:
             self._goal.restart(self._t, goal_error)
-        elif self._goal.update(self._t, goal_error):
+        elif self._goal.update(self._t, goal_error) and not self._deferred(self._goal):
             self._ask(self._q)
             self._goal.restart(self._t, goal_error)
 
@@ -273,6 +297,36 @@ class RouteFallback:
         self.planner, self._future = None, None
 
     # -- inside --------------------------------------------------------------------
+
+    def passing(self, q: np.ndarray) -> bool:
+        """Whether a moving obstacle is within ``rho1`` of the arm at ``q`` (nq,) [rad].
+
+        With the obstacles where they are now: ``rho1`` is the obstacle repulsion's
+        reach, beyond which nothing pushes the arm.
+        """
+        world = self.problem.world
+        v = np.asarray(world.obstacle_velocities)
+        moving = np.any(v != 0.0, axis=1) if v.size else np.zeros(0, bool)
+        if not moving.any():
+            return False
+        pairs = self.problem.evaluate(q, value=False).clearance.pairs
+        if pairs.shape[1] != moving.shape[0]:  # pragma: no cover - one column per obstacle
+            return True
+        reach = influence_distance(self.problem) - self.problem.rho0
+        return bool(np.any(moving & (pairs.min(axis=0) < reach)))
+
+    def _deferred(self, timer: StallTimer) -> bool:
+        """Whether a stall that ``timer`` just reported waits for a passing obstacle.
+
+        A moving obstacle in the arm's reach holds the arm back for as long as it passes
+        (the reactive avoidance doing its work), and a route planned round where it is
+        now is soon a detour. Such a stall is looked at again every :data:`RECHECK`, for
+        at most one more ``stall_time``; then the plan is asked for all the same.
+        """
+        if timer.deferred >= self.stall_time - 1e-9 or not self.passing(self._q):
+            return False
+        timer.defer(RECHECK)
+        return True
 
     def _ask(self, q: np.ndarray) -> None:
         if self.planner is None:

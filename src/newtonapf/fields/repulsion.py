@@ -41,3 +41,11 @@ class ObstacleRepulsion(Field):
         return distance_terms(state, c, u, du, d2u, full)
 
 
+def influence_distance(problem) -> float:
+    """rho1 of a problem's obstacle repulsion [m]: beyond it no obstacle pushes; 0 without one.
+
+    Args:
+        problem: A :class:`~newtonapf.problem.Problem`.
+    """
+    return max((f.barrier.rho1 for f in problem.fields if isinstance(f, ObstacleRepulsion)),
+               default=0.0)

@@ -11,12 +11,13 @@ from pathlib import Path
 import numpy as np
 
 from newtonapf.errors import InputError
+from newtonapf.fields.repulsion import influence_distance
 from newtonapf.scene import load_scene
 from newtonapf.scene.build import Scene, loadable, scene_from_dict
 from newtonapf.solver import solve
 from newtonapf.viewer.draw import SceneDrawer, on_move
 from newtonapf.viewer.geometry import Camera, bounds, frame_camera, quat_from_matrix
-from newtonapf.viewer.live import LiveLoop, influence_distance
+from newtonapf.viewer.live import LiveLoop
 from newtonapf.viewer.panel import LivePanel
 from newtonapf.viewer.replay import Trajectory, read_trajectory
 from newtonapf.viewer.screenshot import capture, check_available

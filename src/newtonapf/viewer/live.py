@@ -23,7 +23,6 @@ import numpy as np
 from newtonapf.control.motion import WorldMotion
 from newtonapf.errors import NewtonAPFError
 from newtonapf.fields.orientation import OrientationAttraction
-from newtonapf.fields.repulsion import ObstacleRepulsion
 from newtonapf.geometry.shapes import Capsule
 from newtonapf.problem import Problem
 from newtonapf.scene.build import Scene
@@ -82,12 +81,6 @@ class Snapshot:
 
 def _orientation(problem: Problem) -> OrientationAttraction | None:
     return next((f for f in problem.goal_fields if isinstance(f, OrientationAttraction)), None)
-
-
-def influence_distance(problem: Problem) -> float:
-    """rho1 of the problem's obstacle repulsion [m]; 0 without one."""
-    return max((f.barrier.rho1 for f in problem.fields if isinstance(f, ObstacleRepulsion)),
-               default=0.0)
 
 
 def nearest_pair(problem: Problem, ev) -> str:
