@@ -16,7 +16,7 @@ import pytest
 from brute import link_sphere_distances, point_segment_distance, segment_distance, self_distances
 from conftest import build_problem, fk_joints
 from newtonapf.control import Controller
-from newtonapf.control.filter import HARD_PENALTY, SOFT_PENALTY, SafetyFilter
+from newtonapf.control.filter import HARD_PENALTY, SELF_MARGIN, SOFT_PENALTY, SafetyFilter
 from newtonapf.geometry.segments import closest_between_segments
 from newtonapf.kernels import qp
 from newtonapf.kinematics import PlanarChain
@@ -188,7 +188,9 @@ def _expected(scene, horizon: float, forecast=None):
         a, b = scene.segments(q + dq)
         return segment_distance(a[si], b[si], a[sj], b[sj]) - rl[si] - rl[sj]
 
-    hard += rows_of("self", list(zip(si, sj, strict=True)), d_self, problem.self_rho0)
+    # A self pair's barrier keeps SELF_MARGIN from its zone.
+    hard += rows_of("self", list(zip(si, sj, strict=True)), d_self,
+                    problem.self_rho0 + SELF_MARGIN)
     soft = []
     if horizon > 0:
         reach = 0.15
@@ -464,3 +466,33 @@ def test_an_infeasible_tick_is_counted_and_its_command_sent(fused):
     c = Controller(sc.problem, rate=1000.0, fused=fused)
     c.step(sc.q0)
     assert c.infeasible_ticks == 0
+
+
+@pytest.mark.parametrize("fused", [True, False], ids=["fused", "python"])
+def test_a_self_pair_inside_its_margin_is_opened_at_gamma_times_its_depth(fused):
+    # A 4-link chain folded back on itself: links 0 and 2 are 4 mm from their zone,
+    # inside SELF_MARGIN. The law alone (filter "none": the self repulsion) opens the
+    # pair at about 10 mm/s; the filter asks for gamma (SELF_MARGIN - h) = 20 mm/s, so
+    # the check can prove full-speed tracks again (docs/control.md).
+    chain = PlanarChain(0.25, n_links=4)
+    q0 = np.array([np.pi / 2, 3.0856, 0.0, 0.0])
+    sc = build_problem(chain, np.array([[2.0, 2.0]]), 0.05, np.array([0.3, -0.3]), q0,
+                       rho0=0.02, self_rho0=0.01, self_rho1=0.06, profile="paper_c2")
+    problem = sc.problem
+    ev = problem.evaluate(q0)
+    s = ev.prox.self_contacts
+    assert len(s) == 1 and {int(s.link[0]), int(s.other_link[0])} == {0, 2}
+    h = float(s.rho[0] - problem.self_rho0)
+    assert 0.0 < h < SELF_MARGIN
+    jac = (ev.state.point_jacobians(s.link, s.point)
+           - ev.state.point_jacobians(s.other_link, s.other_point))
+    row = np.einsum("mk,mkn->mn", s.normal, jac)[0]  # the pair's distance rate per qdot
+    need = GAMMA * (SELF_MARGIN - h)
+    rates = {}
+    for filt in ("none", "barrier"):
+        c = Controller(problem, rate=1000.0, filter=filt, fused=fused, gain=GAMMA)
+        assert (c.fused is not None) is fused
+        c.step(q0)
+        rates[filt] = float(row @ c.last.target)
+    assert 0.0 < rates["none"] < need - 1e-3, rates  # the law alone opens it too slowly
+    np.testing.assert_allclose(rates["barrier"], need, rtol=1e-6)

@@ -12,7 +12,10 @@ that meets:
   with n the unit normal from the obstacle to the link's closest point p, J_p that
   point's position Jacobian, v_obs the obstacle's velocity (0 for a static obstacle;
   ``(J_a - J_b)`` and no v_obs for a self pair) and gamma the law's gain: a clearance may
-  close no faster than the law closes the goal error;
+  close no faster than the law closes the goal error. A self pair's barrier is on
+  ``h = rho - self_rho0 - SELF_MARGIN``: the filter keeps it :data:`SELF_MARGIN` clear
+  of its zone, where the track check can still prove a full-speed track within its
+  query budget (docs/control.md);
 - **soft rows**, one per link and moving sphere near the region the sphere will sweep
   over the prediction horizon T (``control.horizon``): the same barrier on the distance
   ``h_s`` to that swept region (a capsule from the sphere's centre now to where it will be
@@ -52,6 +55,17 @@ projection of speeds within their limits needs, far below the hard rows'."""
 DEFAULT_HORIZON = 0.5
 """Prediction horizon ``control.horizon`` [s]: about the time a 7-DOF arm at 10 rad/s^2
 needs to move a link 0.2 m sideways from rest, the width of a 0.1 m sphere's way."""
+
+SELF_MARGIN = 0.008
+"""Clearance [m] the filter keeps between a self pair and its zone (``self_rho0``).
+
+The track check proves a self pair by conservative advancement: each distance query
+advances the proof by the pair's clearance over its relative speed bound, so a pair the
+filter held at its zone's edge (1 mm away while the arm evaded a sphere) made every
+full-speed track run out of queries, and the arm evaded at a half or a quarter of its
+speed for 0.75 s. At 8 mm a pair closing at 0.5 m/s proves a 0.1 s track in 7
+queries, within the budget of 12; a pair already inside the margin is asked to open at
+``gamma`` times its depth into it."""
 
 VIOLATION_TOL = 1e-6
 """A hard row violated by more than this (normalised speed [1]) makes the tick infeasible."""
@@ -120,7 +134,7 @@ class SafetyFilter:
             jac = state.point_jacobians(s.link, s.point)
             jac -= state.point_jacobians(s.other_link, s.other_point)
             a = np.einsum("mk,mkn->mn", s.normal, jac)
-            b = -self.gamma * (s.rho - problem.self_rho0)
+            b = -self.gamma * (s.rho - problem.self_rho0 - SELF_MARGIN)
             rows.append(a)
             bounds.append(b)
             hard += a.shape[0]

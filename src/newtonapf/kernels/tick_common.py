@@ -9,9 +9,10 @@ decisions on the same numbers.
 
 Configuration array ``cfg`` (see the ``CFG_*`` indices): tick length, the law's gain,
 the barrier rate, the horizon, the rows' penalties, the check's query budget, the
-method, momentum's beta, the damping rule's shift and floor, and whether the filter is
-on. Memory array ``mem`` (nq + 2,): Newton's Levenberg-Marquardt boost, whether
-momentum has a velocity, and that velocity.
+method, momentum's beta, the damping rule's shift and floor, whether the filter is
+on, the sweep rows' reach and the self pairs' margin
+(:data:`newtonapf.control.filter.SELF_MARGIN`). Memory array ``mem`` (nq + 2,):
+Newton's Levenberg-Marquardt boost, whether momentum has a velocity, and that velocity.
 """
 
 from __future__ import annotations
@@ -23,8 +24,8 @@ from newtonapf.kernels import otg, qp
 from newtonapf.kernels.linalg import safeguarded_step
 
 (CFG_DT, CFG_GAIN, CFG_GAMMA, CFG_HORIZON, CFG_HARD, CFG_SOFT, CFG_MAX_EVALS, CFG_METHOD,
- CFG_BETA, CFG_SHIFT, CFG_FLOOR, CFG_FILTER, CFG_SWEEP_REACH) = range(13)
-CFG_SIZE = 13
+ CFG_BETA, CFG_SHIFT, CFG_FLOOR, CFG_FILTER, CFG_SWEEP_REACH, CFG_SELF_MARGIN) = range(14)
+CFG_SIZE = 14
 
 NEWTON, GD, MOMENTUM = 0, 1, 2
 """Method codes of ``cfg[CFG_METHOD]``, in :data:`newtonapf.solver.directions.METHODS`'s order."""

@@ -58,8 +58,12 @@ def _self_points(joints, i, j):
 
 
 @njit(cache=True, nogil=True)
-def _hard_rows(joints, orho, srho, obst, pairs, vel, chain, sc, gamma, rows, b):
-    """The filter's hard rows into ``rows``/``b``; returns their count."""
+def _hard_rows(joints, orho, srho, obst, pairs, vel, chain, sc, gamma, margin, rows, b):
+    """The filter's hard rows into ``rows``/``b``; returns their count.
+
+    ``margin`` [m]: the clearance kept from a self pair's zone
+    (:data:`newtonapf.control.filter.SELF_MARGIN`).
+    """
     n = joints.shape[0] - 1
     m = obst.shape[0]
     reach, rho0 = sc[kp.REACH], sc[kp.RHO0]
@@ -85,7 +89,7 @@ def _hard_rows(joints, orho, srho, obst, pairs, vel, chain, sc, gamma, rows, b):
             _row(joints, i, p1x, p1y, nx, ny, row)
             _row(joints, j, p2x, p2y, -nx, -ny, row)
             rows[r, :] = row
-            b[r] = -gamma * (srho[p] - srho0)
+            b[r] = -gamma * (srho[p] - srho0 - margin)
             r += 1
     return r
 
@@ -382,7 +386,7 @@ def tick(q, chain, base, cum, obst, pairs, fkind, fpar, flim, sc, vel, forecast,
         rows = np.zeros((cap, n))
         b = np.empty(cap)
         nhard = _hard_rows(joints, orho, srho, obst, pairs, vel, chain, sc, cfg[tc.CFG_GAMMA],
-                           rows, b)
+                           cfg[tc.CFG_SELF_MARGIN], rows, b)
         nrow = nhard
         if cfg[tc.CFG_HORIZON] > 0.0:
             nrow = _soft_rows(joints, obst, vel, forecast, has_forecast, chain, sc, cfg, rows,

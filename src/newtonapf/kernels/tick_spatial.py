@@ -54,8 +54,12 @@ def _self_points(seg_a, seg_b, i, j):
 
 @njit(cache=True, nogil=True)
 def _hard_rows(org, axes, seg_a, seg_b, capj, caps, orho, srho, obst, hull, pairs, vel, sc,
-               gamma, rows, b):
-    """The filter's hard rows into ``rows``/``b``; returns their count."""
+               gamma, margin, rows, b):
+    """The filter's hard rows into ``rows``/``b``; returns their count.
+
+    ``margin`` [m]: the clearance kept from a self pair's zone
+    (:data:`newtonapf.control.filter.SELF_MARGIN`).
+    """
     n = org.shape[0]
     n_l = seg_a.shape[0]
     m = obst.shape[0]
@@ -85,7 +89,7 @@ def _hard_rows(org, axes, seg_a, seg_b, capj, caps, orho, srho, obst, hull, pair
             _row(org, axes, capj, i, p1[0], p1[1], p1[2], nx, ny, nz, row)
             _row(org, axes, capj, j, p2[0], p2[1], p2[2], -nx, -ny, -nz, row)
             rows[r, :] = row
-            b[r] = -gamma * (srho[p] - srho0)
+            b[r] = -gamma * (srho[p] - srho0 - margin)
             r += 1
     return r
 
@@ -442,7 +446,7 @@ def tick(q, jp, jax, caps, capj, eep, lim, obst, hull, pairs, fkind, fpar, flim,
         rows = np.zeros((cap, n))
         b = np.empty(cap)
         nhard = _hard_rows(org, axes, seg_a, seg_b, capj, caps, orho, srho, obst, hull, pairs,
-                           vel, sc, cfg[tc.CFG_GAMMA], rows, b)
+                           vel, sc, cfg[tc.CFG_GAMMA], cfg[tc.CFG_SELF_MARGIN], rows, b)
         nrow = nhard
         if cfg[tc.CFG_HORIZON] > 0.0:
             nrow = _soft_rows(org, axes, seg_a, seg_b, capj, caps, obst, vel, forecast,
