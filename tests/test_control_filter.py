@@ -468,6 +468,28 @@ def test_an_infeasible_tick_is_counted_and_its_command_sent(fused):
     assert c.infeasible_ticks == 0
 
 
+def _assert_opened(problem, q0, rate, fused):
+    """The first tick opens the self pair nearest its zone at gamma (SELF_MARGIN - h)."""
+    ev = problem.evaluate(q0)
+    s = ev.prox.self_contacts
+    k = int(np.argmin(s.rho))
+    h = float(s.rho[k] - problem.self_rho0)
+    assert 0.0 < h < SELF_MARGIN
+    jac = (ev.state.point_jacobians(s.link[k:k + 1], s.point[k:k + 1])
+           - ev.state.point_jacobians(s.other_link[k:k + 1], s.other_point[k:k + 1]))
+    row = np.einsum("mk,mkn->mn", s.normal[k:k + 1], jac)[0]  # distance rate per qdot
+    need = GAMMA * (SELF_MARGIN - h)
+    rates = {}
+    for filt in ("none", "barrier"):
+        c = Controller(problem, rate=rate, filter=filt, fused=fused, gain=GAMMA)
+        assert (c.fused is not None) is fused
+        c.step(q0)
+        rates[filt] = float(row @ c.last.target)
+    assert rates["none"] < need - 1e-3, rates  # the law alone opens it too slowly
+    np.testing.assert_allclose(rates["barrier"], need, rtol=1e-6)
+    return s.link[k], s.other_link[k]
+
+
 @pytest.mark.parametrize("fused", [True, False], ids=["fused", "python"])
 def test_a_self_pair_inside_its_margin_is_opened_at_gamma_times_its_depth(fused):
     # A 4-link chain folded back on itself: links 0 and 2 are 4 mm from their zone,
@@ -478,21 +500,17 @@ def test_a_self_pair_inside_its_margin_is_opened_at_gamma_times_its_depth(fused)
     q0 = np.array([np.pi / 2, 3.0856, 0.0, 0.0])
     sc = build_problem(chain, np.array([[2.0, 2.0]]), 0.05, np.array([0.3, -0.3]), q0,
                        rho0=0.02, self_rho0=0.01, self_rho1=0.06, profile="paper_c2")
-    problem = sc.problem
-    ev = problem.evaluate(q0)
-    s = ev.prox.self_contacts
-    assert len(s) == 1 and {int(s.link[0]), int(s.other_link[0])} == {0, 2}
-    h = float(s.rho[0] - problem.self_rho0)
-    assert 0.0 < h < SELF_MARGIN
-    jac = (ev.state.point_jacobians(s.link, s.point)
-           - ev.state.point_jacobians(s.other_link, s.other_point))
-    row = np.einsum("mk,mkn->mn", s.normal, jac)[0]  # the pair's distance rate per qdot
-    need = GAMMA * (SELF_MARGIN - h)
-    rates = {}
-    for filt in ("none", "barrier"):
-        c = Controller(problem, rate=1000.0, filter=filt, fused=fused, gain=GAMMA)
-        assert (c.fused is not None) is fused
-        c.step(q0)
-        rates[filt] = float(row @ c.last.target)
-    assert 0.0 < rates["none"] < need - 1e-3, rates  # the law alone opens it too slowly
-    np.testing.assert_allclose(rates["barrier"], need, rtol=1e-6)
+    pair = _assert_opened(sc.problem, q0, 1000.0, fused)
+    assert {int(pair[0]), int(pair[1])} == {0, 2}
+
+
+@pytest.mark.parametrize("fused", [True, False], ids=["fused", "python"])
+def test_a_panda_self_pair_inside_its_margin_is_opened_too(fused):
+    # The Panda's links 4 and 8 (capsules of panda_link3 and panda_link5) about 5 mm
+    # from their zone; the law alone opens them at 5 mm/s, the filter at 14 mm/s.
+    pytest.importorskip("pinocchio")
+    from newtonapf.scene import load_scene
+
+    scene = load_scene("scenes/panda_crossing.toml")
+    q0 = np.array([0.3504, -0.7459, -0.5047, -0.6158, 0.7331, 3.5525, -0.7567])
+    _assert_opened(scene.problem, q0, 100.0, fused)
