@@ -60,12 +60,14 @@ SELF_MARGIN = 0.008
 """Clearance [m] the filter keeps between a self pair and its zone (``self_rho0``).
 
 The track check proves a self pair by conservative advancement: each distance query
-advances the proof by the pair's clearance over its relative speed bound, so a pair the
-filter held at its zone's edge (1 mm away while the arm evaded a sphere) made every
-full-speed track run out of queries, and the arm evaded at a half or a quarter of its
-speed for 0.75 s. At 8 mm a pair closing at 0.5 m/s proves a 0.1 s track in 7
-queries, within the budget of 12; a pair already inside the margin is asked to open at
-``gamma`` times its depth into it."""
+advances the proof by the pair's clearance over a bound on its relative speed, so a pair
+held at its zone's edge makes full-speed tracks run out of queries. In scene 29 of
+``suites/dynamic_fast.toml`` (a Panda evading a 0.7 m/s sphere) the filter held
+``panda_link2``/``panda_link6`` 1.1-1.5 mm from their zone: 68 of the 80 ticks before
+the sphere arrived were cut back to a half or a quarter of the target, and the hand
+ended 70 mm inside ``rho0``. With this margin the pair stays at least 4.8 mm clear, 40
+of those ticks are cut, and the run keeps ``rho0``. A pair inside the margin is asked to
+open at ``gamma`` times its depth into it."""
 
 VIOLATION_TOL = 1e-6
 """A hard row violated by more than this (normalised speed [1]) makes the tick infeasible."""
