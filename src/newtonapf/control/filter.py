@@ -12,7 +12,10 @@ that meets:
   with n the unit normal from the obstacle to the link's closest point p, J_p that
   point's position Jacobian, v_obs the obstacle's velocity (0 for a static obstacle;
   ``(J_a - J_b)`` and no v_obs for a self pair) and gamma the law's gain: a clearance may
-  close no faster than the law closes the goal error;
+  close no faster than the law closes the goal error. A self pair's barrier is on
+  ``h = rho - self_rho0 - SELF_MARGIN``: the filter keeps it :data:`SELF_MARGIN` clear
+  of its zone, where the track check can still prove a full-speed track within its
+  query budget (docs/control.md);
 - **soft rows**, one per link and moving sphere near the region the sphere will sweep
   over the prediction horizon T (``control.horizon``): the same barrier on the distance
   ``h_s`` to that swept region (a capsule from the sphere's centre now to where it will be
@@ -52,6 +55,19 @@ projection of speeds within their limits needs, far below the hard rows'."""
 DEFAULT_HORIZON = 0.5
 """Prediction horizon ``control.horizon`` [s]: about the time a 7-DOF arm at 10 rad/s^2
 needs to move a link 0.2 m sideways from rest, the width of a 0.1 m sphere's way."""
+
+SELF_MARGIN = 0.008
+"""Clearance [m] the filter keeps between a self pair and its zone (``self_rho0``).
+
+The track check proves a self pair by conservative advancement: each distance query
+advances the proof by the pair's clearance over a bound on its relative speed, so a pair
+held at its zone's edge makes full-speed tracks run out of queries. In scene 29 of
+``suites/dynamic_fast.toml`` (a Panda evading a 0.7 m/s sphere) the filter held
+``panda_link2``/``panda_link6`` 1.1-1.5 mm from their zone: 68 of the 80 ticks before
+the sphere arrived were cut back to a half or a quarter of the target, and the hand
+ended 70 mm inside ``rho0``. With this margin the pair stays at least 4.8 mm clear, 40
+of those ticks are cut, and the run keeps ``rho0``. A pair inside the margin is asked to
+open at ``gamma`` times its depth into it."""
 
 VIOLATION_TOL = 1e-6
 """A hard row violated by more than this (normalised speed [1]) makes the tick infeasible."""
@@ -120,7 +136,7 @@ class SafetyFilter:
             jac = state.point_jacobians(s.link, s.point)
             jac -= state.point_jacobians(s.other_link, s.other_point)
             a = np.einsum("mk,mkn->mn", s.normal, jac)
-            b = -self.gamma * (s.rho - problem.self_rho0)
+            b = -self.gamma * (s.rho - problem.self_rho0 - SELF_MARGIN)
             rows.append(a)
             bounds.append(b)
             hard += a.shape[0]
