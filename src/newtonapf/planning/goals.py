@@ -13,6 +13,7 @@ import copy
 
 import numpy as np
 
+from newtonapf.checks import check_goal_reachable
 from newtonapf.geometry.proximity import World
 from newtonapf.planning.validity import ConfigurationChecker
 from newtonapf.problem import Problem
@@ -95,6 +96,7 @@ class GoalSampler:
         )
         self.tolerance = settings.tolerance
         self.orientation_tolerance = settings.orientation_tolerance
+        check_goal_reachable(self.ik, self.tolerance)  # UnreachableGoalError, as solve's
         self.attempts = 0
         self.goals: list[np.ndarray] = []
 
@@ -119,7 +121,8 @@ class GoalSampler:
             near = self.route[self.rng.integers(self.route.shape[0])]
             far = self.rng.uniform(self.lower, self.upper)
             q0 = near + self.rng.uniform() * (far - near)
-        run = solve(self.ik, q0, self.settings)
+        # The goal's reach is checked once, in __init__, not again for every start.
+        run = solve(self.ik, q0, self.settings, check_goal=False)
         if run.reason == "interrupted":
             # solve ends a run cleanly on Ctrl-C; the plan must end with it.
             raise KeyboardInterrupt
