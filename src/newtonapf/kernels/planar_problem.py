@@ -191,6 +191,7 @@ class PlanarKernel:
         self.model(ev, False)
         self.step_clear(ev, np.zeros(self.nq), 1)
         self.motion_valid(q, q, 1)
+        self.state_valid(q)
 
     def evaluate(self, q: np.ndarray, value: bool = True):
         """See :meth:`newtonapf.problem.Problem.evaluate`."""
