@@ -152,7 +152,11 @@ def test_a_run_that_the_loader_refuses_is_a_refused_row() -> None:
 def test_a_run_past_its_time_limit_is_a_timeout_row() -> None:
     s = suite_from_dict(BASE)
     scene = draw_scene(s.family, s.params, s.seed, 0).scene
-    over = {"solver.method": "gd", "solver.max_iterations": 10**7, "solver.stall_window": 10**7}
+    # The fixed step never settles or stalls: without the limit the run would go on for
+    # minutes (under the safeguarded step it stagnates after about 0.5 s, as long as the
+    # limit, and the test depended on the machine's speed).
+    over = {"solver.method": "gd", "solver.step": "paper", "solver.max_iterations": 10**7,
+            "solver.stall_window": 10**7}
     t0 = time.perf_counter()
     row = run(RunSpec("x", scene, over, "plan", 0.5))
     assert row["status"] == "timeout" and row["reason"] == "timeout"
