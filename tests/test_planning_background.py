@@ -88,7 +88,9 @@ def test_a_new_request_replaces_the_pending_and_cancels_the_running() -> None:
     snap = WorldSnapshot.take(live.problem)
     # A goal out of reach keeps the first plan busy.
     stuck = dataclasses.replace(settings(0), global_time=60.0)
-    with BackgroundPlanner(lambda: scene_from_dict(table()).problem, stuck) as planner:
+    # blocked_goal=False: the walled-in goal keeps the plan busy until it is cancelled.
+    with BackgroundPlanner(lambda: scene_from_dict(table()).problem, stuck,
+                           blocked_goal=False) as planner:
         first = planner.submit(live.q0, _walled_in(live))
         while not (first.running() or first.done()):
             time.sleep(0.01)
@@ -108,7 +110,8 @@ def test_a_new_request_replaces_the_pending_and_cancels_the_running() -> None:
 
 def test_cancel_stops_a_running_plan_and_close_stops_the_worker() -> None:
     live = scene_from_dict(table())
-    planner = BackgroundPlanner(lambda: scene_from_dict(table()).problem, settings(0))
+    planner = BackgroundPlanner(lambda: scene_from_dict(table()).problem, settings(0),
+                                blocked_goal=False)
     future = planner.submit(live.q0, _walled_in(live))
     while not future.running():
         time.sleep(0.01)
@@ -122,7 +125,8 @@ def test_cancel_stops_a_running_plan_and_close_stops_the_worker() -> None:
 
 
 def _walled_in(live) -> WorldSnapshot:
-    """A snapshot whose goal is walled in: the plan runs until its budget or a cancel.
+    """A snapshot whose goal is walled in: with ``blocked_goal=False`` the plan runs until
+    its budget or a cancel.
 
     The trap's circles are moved onto a ring of radius 0.12 m round the goal, their
     forbidden zones overlapping: the goal is within reach and clear of every obstacle
@@ -134,3 +138,14 @@ def _walled_in(live) -> WorldSnapshot:
     angle = 2.0 * np.pi * np.arange(m) / m
     ring = snap.goal + 0.12 * np.column_stack([np.cos(angle), np.sin(angle)])
     return dataclasses.replace(snap, positions=ring)
+
+
+def test_by_default_a_walled_in_goal_is_given_up_at_once() -> None:
+    """Every configuration at the walled-in goal collides: the plan ends, not its budget."""
+    live = scene_from_dict(table())
+    slow = dataclasses.replace(settings(0), global_time=60.0)
+    with BackgroundPlanner(lambda: scene_from_dict(table()).problem, slow) as planner:
+        t0 = time.perf_counter()
+        result = planner.submit(live.q0, _walled_in(live)).result(timeout=60.0)
+    assert result.reason == "no_path_found" and result.goals == 0
+    assert time.perf_counter() - t0 < 30.0

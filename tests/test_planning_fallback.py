@@ -285,3 +285,27 @@ def test_a_scene_the_route_misleads_is_planned_from_the_start_alone() -> None:
     assert gp.found and gp.rounds <= 4
     assert first_unsafe_segment(scene.problem, gp.path) is None
     assert np.array_equal(gp.path[0], scene.q0)
+
+
+def test_a_goal_blocked_in_a_snapshot_is_given_up_at_once_when_asked() -> None:
+    """A circle moved onto the goal: every goal configuration collides."""
+    import copy
+
+    from newtonapf.planning.global_plan import BLOCKED_GOAL, plan_path
+
+    d = copy.deepcopy(U_TRAP)
+    d["obstacles"].append({"type": "circle", "center": [0.9, -0.2], "radius": 0.05,
+                           "velocity": [0.0, 0.02]})
+    scene = scene_from_dict(d)
+    world = scene.problem.world
+    p = world.obstacle_positions().copy()
+    p[-1] = d["goal"]["position"]  # onto the goal, after the loader's checks
+    world.update(p, np.zeros_like(p))
+    settings = dataclasses.replace(scene.settings, global_time=2.0)
+    quick = plan_path(scene.problem, scene.q0, settings, blocked_goal=True)
+    assert quick.reason == "no_path_found" and quick.goals == 0
+    assert quick.ik_attempts >= BLOCKED_GOAL
+    assert quick.rounds < 5
+    slow = plan_path(scene.problem, scene.q0, settings)  # a plan that may not give up
+    assert slow.reason == "no_path_found" and slow.goals == 0
+    assert slow.ik_attempts > 2 * quick.ik_attempts

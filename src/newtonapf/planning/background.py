@@ -125,13 +125,18 @@ class BackgroundPlanner:
             ``lambda: scene_from_dict(table).problem``.
         settings: The planner's settings (``global_planner``, ``global_time``, ``seed``,
             the goal tolerances, ``max_step``).
+        blocked_goal: Give up at once a goal that is blocked in the snapshot (see
+            :data:`~newtonapf.planning.global_plan.BLOCKED_GOAL`): beside a moving world
+            the caller asks again in a later snapshot. False plans on until the budget.
 
     Use it as a context manager, or call :meth:`close`.
     """
 
-    def __init__(self, make_problem: Callable[[], Problem], settings: SolverSettings) -> None:
+    def __init__(self, make_problem: Callable[[], Problem], settings: SolverSettings,
+                 blocked_goal: bool = True) -> None:
         self._make_problem = make_problem
         self.settings = settings
+        self.blocked_goal = bool(blocked_goal)
         self._cond = threading.Condition()
         self._next: tuple[np.ndarray, WorldSnapshot, PlanFuture] | None = None
         self._current: PlanFuture | None = None
@@ -203,7 +208,8 @@ class BackgroundPlanner:
                 if problem is None:
                     problem = self._make_problem()
                 snapshot.apply(problem)
-                result = plan_path(problem, start, self.settings, stop=future._stop.is_set)
+                result = plan_path(problem, start, self.settings, stop=future._stop.is_set,
+                                   blocked_goal=self.blocked_goal)
             except Exception as e:  # noqa: BLE001 - handed to the caller by result()
                 error = e
             future._finish(result, error)

@@ -76,6 +76,16 @@ CHECKS_FIRST = 2000
 SPACING = 2.0
 """The smoothing's waypoint spacing, in ``solver.max_step`` [rad]."""
 
+BLOCKED_GOAL = 32
+"""Configurations at the goal, all invalid and none valid, after which a plan that may
+give up (``blocked_goal``) ends ``no_path_found``: the goal is blocked in this world.
+
+In a snapshot of a moving world a sphere can sit on the goal; every goal configuration
+then collides, and the plan would spend its whole budget looking for one while the
+world moves on. On scene 12 of ``suites/dynamic_fallback.toml`` 39 of 60 Newton runs
+reached the goal and all 39 collided; the plan ran 10 s and ended with nothing.
+"""
+
 REASONS = ("found", "no_path_found", "cancelled")
 """:attr:`GlobalPath.reason`."""
 
@@ -175,6 +185,7 @@ def plan_path(
     settings: SolverSettings,
     stop: Callable[[], bool] | None = None,
     smooth: bool = True,
+    blocked_goal: bool = False,
 ) -> GlobalPath:
     """A clear path from a start to a configuration at the goal, or the reason none.
 
@@ -197,6 +208,9 @@ def plan_path(
         stop: Called now and then; True cancels the plan (``reason = "cancelled"``).
         smooth: Shorten the simplified path with :func:`newton_smooth`; without it, the
             path is OMPL's alone (the OMPL-only peer of the benchmarks).
+        blocked_goal: End ``no_path_found`` at once when :data:`BLOCKED_GOAL` Newton
+            runs reached the goal, every one at an invalid configuration, and none at
+            a valid one (a planner beside a moving world asks again later).
 
     Returns:
         The plan; its path starts at the route's first row.
@@ -253,6 +267,9 @@ def plan_path(
             sampler.attempt()
             tries += 1
         if not sampler.goals:
+            if blocked_goal and sum(g.blocked for g in samplers) >= BLOCKED_GOAL and not any(
+                    g.goals for g in samplers):
+                return done("no_path_found", rounds)
             continue
         # Nearest first: RRTConnect roots its goal tree at the goals in this order.
         last = route[roots[-1]]

@@ -67,6 +67,8 @@ class GoalSampler:
     Attributes:
         attempts: Newton runs made.
         goals: The valid goal configurations found, in order, each (nq,) [rad].
+        blocked: Runs that reached the goal at a configuration that is not valid (in
+            a forbidden zone or a joint limit's pole).
     """
 
     def __init__(
@@ -98,6 +100,7 @@ class GoalSampler:
         self.orientation_tolerance = settings.orientation_tolerance
         check_goal_reachable(self.ik, self.tolerance)  # UnreachableGoalError, as solve's
         self.attempts = 0
+        self.blocked = 0
         self.goals: list[np.ndarray] = []
 
     def attempt(self) -> np.ndarray | None:
@@ -134,6 +137,7 @@ class GoalSampler:
         if not (pos < self.tolerance and ang < self.orientation_tolerance):
             return None
         if not self.checker.is_valid(q):
+            self.blocked += 1
             return None
         self.goals.append(q)
         return q
