@@ -540,6 +540,22 @@ def joint_fraction(lower: np.ndarray, upper: np.ndarray, q: np.ndarray, dq: np.n
 
 
 @njit(cache=True, nogil=True)
+def pair_clearances(orho, srho, rho0, srho0, links, self_clear) -> None:
+    """Each link's smallest obstacle clearance and each self pair's, from the distances.
+
+    Fills ``links`` (N,) with ``min_o orho[i, o] - rho0`` (inf without obstacles) and
+    ``self_clear`` (P,) with ``srho - srho0`` [m], as :class:`Clearance` has them.
+    """
+    for i in range(orho.shape[0]):
+        v = np.inf
+        for o in range(orho.shape[1]):
+            v = min(v, orho[i, o] - rho0)
+        links[i] = v
+    for p in range(srho.shape[0]):
+        self_clear[p] = srho[p] - srho0
+
+
+@njit(cache=True, nogil=True)
 def step_check(
     q0: np.ndarray,
     dq: np.ndarray,
@@ -599,13 +615,7 @@ def step_check(
         evals += 1
         if not safe:
             return False, evals
-        for i in range(n):
-            v = np.inf
-            for o in range(m):
-                v = min(v, orho[i, o] - rho0)
-            links[i] = v
-        for p in range(pairs.shape[0]):
-            self_clear[p] = srho[p] - srho0
+        pair_clearances(orho, srho, rho0, srho0, links, self_clear)
         for k in range(n):
             step[k] = (1.0 - t) * dq[k]
         motion_bound(step, cum, joints, rest)

@@ -33,7 +33,7 @@ from newtonapf.kernels import barrier as kb
 from newtonapf.kernels import layout as lay
 from newtonapf.kernels.geometry import segment_segment
 from newtonapf.kernels.obstacles import obstacle_distance, obstacle_rho
-from newtonapf.kernels.planar import LIMITS, OBSTACLE, SELF, joint_fraction
+from newtonapf.kernels.planar import LIMITS, OBSTACLE, SELF, joint_fraction, pair_clearances
 from newtonapf.kernels.suffix import (
     spatial_angular_hessian,
     spatial_pairs_hessian,
@@ -626,6 +626,22 @@ def _time_to_contact(links, self_clear, pairs, bound):
 
 
 @njit(cache=True, nogil=True)
+def scratch(n, n_l, m, npairs, limits):
+    """Fresh arrays for :func:`forward` and :func:`clearances` to fill.
+
+    For ``n`` joints, ``n_l`` capsules, ``m`` obstacles and ``npairs`` self pairs;
+    ``margins`` has ``n`` entries with ``limits``, else none.
+
+    Returns:
+        ``(rot, org, axes, seg_a, seg_b, ee, orho, srho, margins)``, shaped as those
+        functions fill them.
+    """
+    return (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n_l, 3)),
+            np.empty((n_l, 3)), np.empty(12), np.empty((n_l, m)), np.empty(npairs),
+            np.empty(n if limits else 0))
+
+
+@njit(cache=True, nogil=True)
 def step_check(q0, dq, max_evals, org0, axes0, seg_a0, seg_b0, links0, self0, jp, jax, caps,
                capj, eep, lim, obst, hull, pairs, sc, reach, after, support):
     """Conservative advancement of :func:`newtonapf.solver.safety.step_is_safe`.
@@ -647,16 +663,8 @@ def step_check(q0, dq, max_evals, org0, axes0, seg_a0, seg_b0, links0, self0, jp
                      serial)
     links = links0.copy()
     self_clear = self0.copy()
-    m = obst.shape[0]
-    rot = np.empty((n, 3, 3))
-    org = np.empty((n, 3))
-    axes = np.empty((n, 3))
-    seg_a = np.empty((n_l, 3))
-    seg_b = np.empty((n_l, 3))
-    ee = np.empty(12)
-    orho = np.empty((n_l, m))
-    srho = np.empty(pairs.shape[0])
-    margins = np.empty(n if sc[SC_HAS_LIMITS] > 0.0 else 0)
+    rot, org, axes, seg_a, seg_b, ee, orho, srho, margins = scratch(
+        n, n_l, obst.shape[0], pairs.shape[0], sc[SC_HAS_LIMITS] > 0.0)
     rest = np.empty(n_l)
     q = np.empty(n)
     step = np.empty(n)
@@ -677,13 +685,7 @@ def step_check(q0, dq, max_evals, org0, axes0, seg_a0, seg_b0, links0, self0, jp
         evals += 1
         if not safe:
             return False, evals
-        for i in range(n_l):
-            v = np.inf
-            for o in range(m):
-                v = min(v, orho[i, o] - sc[SC_RHO0])
-            links[i] = v
-        for p in range(pairs.shape[0]):
-            self_clear[p] = srho[p] - sc[SC_SELF_RHO0]
+        pair_clearances(orho, srho, sc[SC_RHO0], sc[SC_SELF_RHO0], links, self_clear)
         for k in range(n):
             step[k] = (1.0 - t) * dq[k]
         motion_bound(step, org, axes, seg_a, seg_b, reach, after, support, rest, True, serial)

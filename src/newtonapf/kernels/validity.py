@@ -39,18 +39,6 @@ def planar_state(q, chain, base, obst, pairs, sc) -> bool:
 
 
 @njit(cache=True, nogil=True)
-def _planar_links(orho, srho, sc, links, self_clear) -> None:
-    """Each link's obstacle clearance and each self pair's, as ``Clearance`` has them."""
-    for i in range(orho.shape[0]):
-        v = np.inf
-        for o in range(orho.shape[1]):
-            v = min(v, orho[i, o] - sc[kp.RHO0])
-        links[i] = v
-    for p in range(srho.shape[0]):
-        self_clear[p] = srho[p] - sc[kp.SELF_RHO0]
-
-
-@njit(cache=True, nogil=True)
 def planar_motion(qa, qb, max_evals, chain, base, cum, obst, pairs, sc):
     """Whether the straight segment ``qa -> qb`` (N,) [rad] of a planar chain is clear.
 
@@ -71,9 +59,8 @@ def planar_motion(qa, qb, max_evals, chain, base, cum, obst, pairs, sc):
         return True, 1
     links = np.empty(n)
     self_clear = np.empty(pairs.shape[0])
-    _planar_links(orho, srho, sc, links, self_clear)
-    joints_a = joints.copy()
-    scratch_j = np.empty((n + 1, 2))
+    kp.pair_clearances(orho, srho, sc[kp.RHO0], sc[kp.SELF_RHO0], links, self_clear)
+    scratch_j = np.empty((n + 1, 2))  # the end's and the midpoint's: joints stays qa's
     scratch_o = np.empty((n, m))
     scratch_s = np.empty(pairs.shape[0])
     if not kp.clearances(qb, chain, base, obst, pairs, sc, scratch_j, scratch_o, scratch_s,
@@ -83,7 +70,7 @@ def planar_motion(qa, qb, max_evals, chain, base, cum, obst, pairs, sc):
     if not kp.clearances(mid, chain, base, obst, pairs, sc, scratch_j, scratch_o, scratch_s,
                          margins):
         return False, 3
-    clear, evals = kp.step_check(qa, dq, max_evals, joints_a, links, self_clear, chain, base,
+    clear, evals = kp.step_check(qa, dq, max_evals, joints, links, self_clear, chain, base,
                                  cum, obst, pairs, sc)
     evals += 3
     if not clear:
@@ -109,14 +96,10 @@ def _spatial_measure(q, jp, jax, caps, capj, eep, lim, obst, hull, pairs, sc, ro
 @njit(cache=True, nogil=True)
 def spatial_state(q, jp, jax, caps, capj, eep, lim, obst, hull, pairs, sc) -> bool:
     """Whether a spatial configuration ``q`` (nq,) [rad] is safe (``Clearance.safe``)."""
-    n = q.shape[0]
-    n_l = caps.shape[0]
-    return _spatial_measure(
-        q, jp, jax, caps, capj, eep, lim, obst, hull, pairs, sc, np.empty((n, 3, 3)),
-        np.empty((n, 3)), np.empty((n, 3)), np.empty((n_l, 3)), np.empty((n_l, 3)),
-        np.empty(12), np.empty((n_l, obst.shape[0])), np.empty(pairs.shape[0]),
-        np.empty(n if sc[ks.SC_HAS_LIMITS] > 0.0 else 0),
-    )
+    rot, org, axes, seg_a, seg_b, ee, orho, srho, margins = ks.scratch(
+        q.shape[0], caps.shape[0], obst.shape[0], pairs.shape[0], sc[ks.SC_HAS_LIMITS] > 0.0)
+    return _spatial_measure(q, jp, jax, caps, capj, eep, lim, obst, hull, pairs, sc, rot, org,
+                            axes, seg_a, seg_b, ee, orho, srho, margins)
 
 
 @njit(cache=True, nogil=True)
@@ -128,18 +111,9 @@ def spatial_motion(qa, qb, max_evals, jp, jax, caps, capj, eep, lim, obst, hull,
         valid: True when the whole segment is proved clear.
         evals: Distance queries made.
     """
-    n = qa.shape[0]
     n_l = caps.shape[0]
-    m = obst.shape[0]
-    rot = np.empty((n, 3, 3))
-    org = np.empty((n, 3))
-    axes = np.empty((n, 3))
-    seg_a = np.empty((n_l, 3))
-    seg_b = np.empty((n_l, 3))
-    ee = np.empty(12)
-    orho = np.empty((n_l, m))
-    srho = np.empty(pairs.shape[0])
-    margins = np.empty(n if sc[ks.SC_HAS_LIMITS] > 0.0 else 0)
+    rot, org, axes, seg_a, seg_b, ee, orho, srho, margins = ks.scratch(
+        qa.shape[0], n_l, obst.shape[0], pairs.shape[0], sc[ks.SC_HAS_LIMITS] > 0.0)
     if not _spatial_measure(qa, jp, jax, caps, capj, eep, lim, obst, hull, pairs, sc, rot,
                             org, axes, seg_a, seg_b, ee, orho, srho, margins):
         return False, 1
@@ -148,13 +122,7 @@ def spatial_motion(qa, qb, max_evals, jp, jax, caps, capj, eep, lim, obst, hull,
         return True, 1
     links = np.empty(n_l)
     self_clear = np.empty(pairs.shape[0])
-    for i in range(n_l):
-        v = np.inf
-        for o in range(m):
-            v = min(v, orho[i, o] - sc[ks.SC_RHO0])
-        links[i] = v
-    for p in range(pairs.shape[0]):
-        self_clear[p] = srho[p] - sc[ks.SC_SELF_RHO0]
+    kp.pair_clearances(orho, srho, sc[ks.SC_RHO0], sc[ks.SC_SELF_RHO0], links, self_clear)
     org_a, axes_a, seg_a_a, seg_b_a = org.copy(), axes.copy(), seg_a.copy(), seg_b.copy()
     if not _spatial_measure(qb, jp, jax, caps, capj, eep, lim, obst, hull, pairs, sc, rot,
                             org, axes, seg_a, seg_b, ee, orho, srho, margins):
