@@ -309,3 +309,16 @@ def test_a_goal_blocked_in_a_snapshot_is_given_up_at_once_when_asked() -> None:
     slow = plan_path(scene.problem, scene.q0, settings)  # a plan that may not give up
     assert slow.reason == "no_path_found" and slow.goals == 0
     assert slow.ik_attempts > 2 * quick.ik_attempts
+
+
+def test_a_goal_out_of_reach_is_refused_before_any_goal_configuration_is_sought() -> None:
+    """The goal sampler checks the goal's reach once, as solve does, and plans nothing."""
+    from newtonapf.errors import UnreachableGoalError
+    from newtonapf.planning.global_plan import plan_path
+
+    scene = u_trap(global_time=30.0)
+    scene.problem.set_goal(np.array([5.0, 5.0]))  # 1.5 m of arm: far out of reach
+    t0 = time.perf_counter()
+    with pytest.raises(UnreachableGoalError):
+        plan_path(scene.problem, scene.q0, scene.settings)
+    assert time.perf_counter() - t0 < 10.0
