@@ -207,16 +207,29 @@ def test_the_plan_button_plans_a_scene_built_from_a_table():
 
 def test_the_plan_button_plans_off_the_loop_thread():
     scene = load_scene(IIWA)
+    import threading
+
     from newtonapf.viewer.app import LiveViewer
 
     with LiveViewer(scene, port=0) as v:
+        # The viewer's own planner, held at its start until the loop is seen ticking:
+        # a plan that finished between two snapshots would hide its "planning" status.
+        release, real = threading.Event(), v.loop.planner
+
+        def held(*args):
+            release.wait(30)
+            return real(*args)
+
+        v.loop.planner = held
         assert _wait(lambda: v.loop.snapshot.ticks > 10, 10)
         v.loop.request_plan()
-        assert _wait(lambda: v.loop.snapshot.plan_status.startswith("planning"), 5)
+        assert _wait(lambda: v.loop.snapshot.plan_status.startswith("planning"), 10)
         ticks = v.loop.snapshot.ticks
+        # The loop runs on while the plan is in progress: it is not on the loop thread.
+        assert _wait(lambda: v.loop.snapshot.ticks > ticks + 10, 10), v.loop.snapshot
+        release.set()
         assert _wait(lambda: v.loop.snapshot.plan_path is not None, 120), v.loop.snapshot
         s = v.loop.snapshot
-        assert s.ticks > ticks  # the loop ran on while planning
         assert "goal" in s.plan_status
         # The path starts at the end effector where the plan started and is a real path.
         assert s.plan_path.shape[1] == 3 and len(s.plan_path) > 2
