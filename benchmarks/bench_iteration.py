@@ -17,7 +17,9 @@ step (its damped-least-squares damping needs the spectrum of H) and with gradien
 descent under the safeguarded step; for the latter, the median number of continuous
 checks per iteration (``PlanResult.checks``; target <= 3) is printed too.
 
-Columns: compiled and reference [us]; ``ref / compiled``; ``vs T2 ref`` = compiled over
+Columns: compiled and reference [us]; for the ``solve`` rows, also the compiled kernels
+driven one piece at a time from Python (``compiled_step.ENABLED = False``: the iteration
+before it was fused) [us]; ``ref / compiled``; ``vs T2 ref`` = compiled over
 the reference's ``plan paper_test2`` iteration measured in this run (the normalisation
 issue 17 uses); the target and whether the compiled figure meets it.
 
@@ -46,6 +48,7 @@ from bench_planar import (
 from bench_spatial import cases
 
 from newtonapf.scene.load import load_scene
+from newtonapf.solver import compiled_step
 from newtonapf.solver.run import SolverSettings
 
 TARGETS = {
@@ -62,11 +65,27 @@ TARGETS = {
 }
 
 
-def _both(fn) -> tuple[float, float, object]:
-    """(compiled, reference, last compiled result) of ``fn(backend) -> (us, result)``."""
+def _both(fn) -> tuple[float, float | None, float, object]:
+    """(compiled, None, reference, last compiled result) of ``fn(backend) -> (us, result)``."""
     fast, r = fn("numba")
     ref, _ = fn("numpy")
-    return fast, ref, r
+    return fast, None, ref, r
+
+
+def _three(fn) -> tuple[float, float, float, object]:
+    """(fused, compiled with the Python iteration, reference, last fused result).
+
+    The middle column runs the same compiled kernels with the iteration's pieces
+    called one by one from Python (``compiled_step.ENABLED = False``).
+    """
+    fast, r = fn("numba")
+    compiled_step.ENABLED = False
+    try:
+        unfused, _ = fn("numba")
+    finally:
+        compiled_step.ENABLED = True
+    ref, _ = fn("numpy")
+    return fast, unfused, ref, r
 
 
 def _iteration(problem, q, repeat: int):
@@ -84,34 +103,34 @@ def _solve(sc, settings, runs: int):
 
 
 def rows(repeat: int, runs: int, iterations: int):
-    """(case, compiled [us], reference [us], note) for each row of :data:`TARGETS`."""
+    """(case, compiled [us], Python iteration [us] or None, reference [us], note) per row."""
     keys = iter(TARGETS)
     problem, q = scene(15, 10)
-    fast, ref, r = _both(_iteration(problem, q, repeat))
-    yield next(keys), fast, ref, f"{r['rows']} H rows"
+    fast, mid, ref, r = _both(_iteration(problem, q, repeat))
+    yield next(keys), fast, mid, ref, f"{r['rows']} H rows"
     t2 = test2_scene()
-    fast, ref, r = _both(_solve(t2, t2.settings, runs))
-    yield next(keys), fast, ref, f"{r.iterations} it, {r.reason}"
+    fast, mid, ref, r = _three(_solve(t2, t2.settings, runs))
+    yield next(keys), fast, mid, ref, f"{r.iterations} it, {r.reason}"
     problem, q = scene(100, 50)
-    fast, ref, r = _both(_iteration(problem, q, max(repeat // 10, 20)))
-    yield next(keys), fast, ref, f"{r['rows']} H rows"
+    fast, mid, ref, r = _both(_iteration(problem, q, max(repeat // 10, 20)))
+    yield next(keys), fast, mid, ref, f"{r['rows']} H rows"
     for links, length in ((200, 0.015), (40, 0.075)):
         sc = test2_scene(links, length)
         settings = SolverSettings(max_iterations=iterations, tolerance=sc.settings.tolerance)
-        fast, ref, r = _both(_solve(sc, settings, 1))
-        yield next(keys), fast, ref, f"first {r.iterations} it, {r.reason}"
+        fast, mid, ref, r = _three(_solve(sc, settings, 1))
+        yield next(keys), fast, mid, ref, f"first {r.iterations} it, {r.reason}"
     problem, q = cases()["iiwa14"]
-    fast, ref, r = _both(_iteration(problem, q, repeat))
-    yield next(keys), fast, ref, f"{r['rows']} H rows"
+    fast, mid, ref, r = _both(_iteration(problem, q, repeat))
+    yield next(keys), fast, mid, ref, f"{r['rows']} H rows"
     for name in ("iiwa_spheres", "iiwa_pose"):
         sc = load_scene(files("newtonapf") / "scenes" / f"{name}.toml")
-        fast, ref, r = _both(_solve(sc, sc.settings, runs))
-        yield next(keys), fast, ref, f"{r.iterations} it, {r.reason}"
-    fast, ref, r = _both(_solve(t2, t2.with_overrides(step="paper").settings, runs))
-    yield next(keys), fast, ref, f"{r.iterations} it, {r.reason}"
-    fast, ref, r = _both(_solve(t2, t2.with_overrides(method="gd").settings, 1))
+        fast, mid, ref, r = _three(_solve(sc, sc.settings, runs))
+        yield next(keys), fast, mid, ref, f"{r.iterations} it, {r.reason}"
+    fast, mid, ref, r = _three(_solve(t2, t2.with_overrides(step="paper").settings, runs))
+    yield next(keys), fast, mid, ref, f"{r.iterations} it, {r.reason}"
+    fast, mid, ref, r = _three(_solve(t2, t2.with_overrides(method="gd").settings, 1))
     checks = float(np.median(r.checks[1:]))
-    yield next(keys), fast, ref, (f"{r.iterations} it, {r.reason}; median checks per "
+    yield next(keys), fast, mid, ref, (f"{r.iterations} it, {r.reason}; median checks per "
                                   f"iteration {checks:g} (target <= 3)")
 
 
@@ -125,18 +144,19 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     print(one_core.versions_line())
     print("Issue 17 planner targets, both backends in this run (medians [us]):\n")
-    print("| case | compiled | NumPy reference | ref / compiled | vs T2 ref | target | met "
-          "| |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| case | compiled | compiled, Python iteration | NumPy reference | ref / compiled "
+          "| vs T2 ref | target | met | |")
+    print("|---|---|---|---|---|---|---|---|---|")
     table = list(rows(args.repeat, args.runs, args.iterations))
-    t2_ref = next(ref for case, _, ref, _ in table
+    t2_ref = next(ref for case, _, _, ref, _ in table
                   if case == "plan paper_test2: seconds_per_iteration")
-    for case, fast, ref, note in table:
+    for case, fast, mid, ref, note in table:
         target = TARGETS[case]
         met = "" if target is None else ("yes" if fast <= target else "no")
         shown = "" if target is None else f"<= {target:g}"
-        print(f"| {case} | {fast:.1f} | {ref:.1f} | {ref / fast:.2f}x | {fast / t2_ref:.3f}x "
-              f"| {shown} | {met} | {note} |")
+        unfused = "" if mid is None else f"{mid:.1f}"
+        print(f"| {case} | {fast:.1f} | {unfused} | {ref:.1f} | {ref / fast:.2f}x "
+              f"| {fast / t2_ref:.3f}x | {shown} | {met} | {note} |")
     return 0
 
 

@@ -151,3 +151,51 @@ def test_a_joint_held_at_its_room_equals_too():
         assert getattr(a[2], name) == getattr(b[2], name), name
     np.testing.assert_allclose(a[0][:, 0], b[0][:, 0], rtol=0, atol=1e-4)
     assert a[2].safe_stops == 0
+
+
+def _route_run(scene, fused, ticks, rate, path_of):
+    """Commands and kinds of a controller that follows a route from its second tick."""
+    from newtonapf.control.route import RouteFallback
+    from newtonapf.solver.run import SolverSettings
+
+    fb = RouteFallback(scene.problem, lambda: scene.problem, SolverSettings(), stall_time=30.0)
+    c = Controller(scene.problem, rate=rate, fused=fused, fallback=fb)
+    q = scene.q0.copy()
+    cmds, kinds, following = [], [], []
+    for k in range(ticks):
+        if k == 1:
+            fb.follow(path_of(q), q)
+        c.step(q)
+        q = c.command.q.copy()
+        cmds.append(np.array([c.command.q, c.command.qd, c.command.qdd]))
+        kinds.append(c.last.kind)
+        following.append(c.route_target is not None)
+    fb.close()
+    return np.array(cmds), kinds, c, following
+
+
+@pytest.mark.parametrize("name", ["planar_dynamic", "iiwa_spheres"])
+def test_a_route_is_followed_alike_on_both_ticks(name):
+    """The fallback's waypoint as the displacement target: the fused tick takes it too."""
+    if name != "planar_dynamic":
+        pytest.importorskip("pinocchio")
+    scene = load_scene(f"scenes/{name}.toml")
+    scene.problem.world.update(scene.problem.world.obstacle_positions())  # held still
+
+    ends = []
+
+    def path_of(q):  # a straight joint route, 0.3 rad up in the first two joints
+        end = q.copy()
+        end[:2] += 0.3
+        ends.append(end)
+        return np.array([q, end])
+
+    a = _route_run(scene, True, 120, 100.0, path_of)
+    b = _route_run(scene, False, 120, 100.0, path_of)
+    assert a[2].fused is not None and b[2].fused is None
+    assert a[3] == b[3] and sum(a[3]) > 20  # a route was followed, on both, alike
+    _assert_same(a[:3], b[:3])
+    # The route drew the arm along it: nearer its end, its first two joints up.
+    q_end = a[0][-1, 0]
+    assert np.linalg.norm(q_end - ends[0]) < 0.9 * np.linalg.norm(scene.q0 - ends[0])
+    assert np.all(q_end[:2] - scene.q0[:2] > 0.05)

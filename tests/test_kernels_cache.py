@@ -92,7 +92,11 @@ def test_configure_points_numba_at_the_fallback(tmp_path, monkeypatch):
     blocker = tmp_path / "site"
     blocker.write_text("")
     monkeypatch.setattr(cache, "_PACKAGE_CACHE", blocker / "__pycache__")
-    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    # configure() sets NUMBA_CACHE_DIR itself: set it here first, so that monkeypatch
+    # puts the variable back as it was (unset) afterwards. Left behind, it pointed every
+    # later test's subprocess at this empty cache, to compile every kernel again.
+    monkeypatch.setenv("NUMBA_CACHE_DIR", "")
+    monkeypatch.delenv("NUMBA_CACHE_DIR")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     import numba.core.config as numba_config
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,6 +60,48 @@ class Model:
             h = self.rows.T @ self.drows
             h = 0.5 * (h + h.T)
         return h if self.curvature is None else h + self.curvature
+
+
+class LazyModel(Model):
+    """A :class:`Model` whose value, g and scale are known, and the rest computed if asked.
+
+    The fused planning iteration (:mod:`newtonapf.kernels.iteration`) keeps B, D B and H
+    inside its kernel; the run loop reads only g. Anything that asks for ``rows``,
+    ``drows`` or ``h`` gets them from ``compute``, called once.
+
+    Args:
+        value: Total potential [J].
+        g: (nq,) gradient [J/rad].
+        scale: See :attr:`Model.scale`.
+        compute: Returns the full :class:`Model` at the same configuration.
+    """
+
+    def __init__(self, value: float, g: np.ndarray, scale: float,
+                 compute: Callable[[], Model]) -> None:  # noqa: D107
+        d = self.__dict__
+        d.update(value=value, g=g, curvature=None, scale=scale)
+        d["_compute"] = compute
+
+    def _full(self) -> Model:
+        d = self.__dict__
+        if "_model" not in d:
+            d["_model"] = d["_compute"]()
+        return d["_model"]
+
+    @property
+    def rows(self) -> np.ndarray:  # type: ignore[override]
+        """See :attr:`Model.rows`."""
+        return self._full().rows
+
+    @property
+    def drows(self) -> np.ndarray:  # type: ignore[override]
+        """See :attr:`Model.drows`."""
+        return self._full().drows
+
+    @property
+    def h(self) -> np.ndarray | None:  # type: ignore[override]
+        """See :attr:`Model.h`."""
+        return self._full().h
 
 
 def assemble(

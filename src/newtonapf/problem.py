@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import numpy as np
@@ -138,7 +139,10 @@ class Problem:
 
         The orientation error is 0 when no goal field has an orientation.
         """
-        pos = float(np.linalg.norm(self.attraction.error(state)))
+        e = self.attraction.error(state)
+        pos = math.sqrt(float(e @ e))
+        if len(self.goal_fields) == 1:
+            return pos, 0.0
         ang = max((float(f.angle(state)) for f in self.goal_fields[1:] if hasattr(f, "angle")),
                   default=0.0)
         return pos, ang

@@ -301,8 +301,8 @@ class Controller:
         if not self._started:
             self.reset(q, qdot)
         route = self._route(q)
-        if self.fused is not None and route is None:
-            kind, cuts, checks, infeasible = self.fused.step(q, self._cmd)
+        if self.fused is not None:
+            kind, cuts, checks, infeasible = self.fused.step(q, self._cmd, route)
             self._count(kind, infeasible)
             if self.fallback is not None:
                 self.fallback.observe(self.fused.goal_error())
@@ -331,11 +331,8 @@ class Controller:
         """The fallback's waypoint for this tick [rad] (:attr:`route_target`), or None."""
         if self.fallback is None:
             return None
-        following = self.route_target is not None
         self.route_target = self.fallback.target(self.ticks * self.dt, q)
         if self.route_target is None:
-            if following and self.fused is not None:
-                self.fused.reset()  # its memory is of the ticks before the route
             return None
         self.route_ticks += 1
         return self.route_target

@@ -127,8 +127,12 @@ class FusedTick:
                 self.forecast[j] = pts
                 self.has_forecast[j] = True
 
-    def step(self, q: np.ndarray, cmd: np.ndarray) -> tuple[str, int, int, bool]:
+    def step(self, q: np.ndarray, cmd: np.ndarray,
+             route: np.ndarray | None = None) -> tuple[str, int, int, bool]:
         """Run one tick at ``q``, advancing ``cmd`` (3, nq) in place.
+
+        With ``route`` (nq,) [rad], the fallback's waypoint, the displacement target is
+        the way to it instead of the method's direction, as in the Python tick.
 
         Returns:
             ``(kind, cuts, checks, infeasible)``.
@@ -141,6 +145,9 @@ class FusedTick:
         if self.filter is not None:
             self._forecast()
         vel = np.ascontiguousarray(self.problem.world.obstacle_velocities, dtype=float)
+        self.cfg[tc.CFG_ROUTE] = 0.0 if route is None else 1.0
+        if route is not None:
+            self.target[:] = route
         if self.planar:
             self.raw = self._tick(
                 self._q, k.chain, k.base, k.cum, k.obst, k.pairs, k.fkind, k.fpar, k.flim,

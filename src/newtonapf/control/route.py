@@ -20,8 +20,8 @@ waypoint (a configuration at the goal). When the arm makes no progress toward it
 pressed against what blocks the route, the arm is lifted off it by the field's repulsion
 (the route's target has none; only the safety filter keeps it clear).
 
-The compiled tick (:mod:`newtonapf.control.fused`) has no substituted target: the
-controller runs its Python tick while it follows a route.
+The compiled tick (:mod:`newtonapf.control.fused`) takes the waypoint too: a route is
+followed on the same tick as the reactive loop.
 """
 
 from __future__ import annotations

@@ -281,12 +281,13 @@ def _distance_hessian(du, d2u, nx, ny, s):
 
 
 @njit(cache=True, nogil=True)
-def model(
+def model_rows(
     q: np.ndarray,
     joints: np.ndarray,
     orho: np.ndarray,
     srho: np.ndarray,
     want_hessian: bool,
+    want_rows: bool,
     rows: np.ndarray,
     drows: np.ndarray,
     chain: np.ndarray,
@@ -297,7 +298,10 @@ def model(
     flim: np.ndarray,
     sc: np.ndarray,
 ):
-    """g, the task rows B and D B, and H at an evaluated configuration.
+    """g, the task rows B and D B (when ``want_rows``), and H at an evaluated configuration.
+
+    ``want_rows`` False leaves ``rows`` and ``drows`` alone (they may be (0, nq)): the
+    fused iteration's safeguarded step needs H only.
 
     H is assembled in O(N^2 + K) by the suffix sums of :mod:`newtonapf.kernels.suffix`
     (equal to ``B^T D B``, which is never formed); B and D B cost O(K N) and are kept for
@@ -335,7 +339,7 @@ def model(
     ey = joints[n, 1] - sc[GOAL_Y]
     value = 0.5 * k_att * (ex * ex + ey * ey)
     _add_point_rows(joints, n - 1, joints[n, 0], joints[n, 1], k_att * ex, k_att * ey,
-                    k_att, 0.0, k_att, 1.0, g, rows, drows, 0, want_hessian)
+                    k_att, 0.0, k_att, 1.0, g, rows, drows, 0, want_rows)
     plink[0] = n - 1
     ppts[0, 0] = joints[n, 0]
     ppts[0, 1] = joints[n, 1]
@@ -375,8 +379,8 @@ def model(
                     nx, ny = dx / s, dy / s
                     h00, h01, h11 = _distance_hessian(du, d2u, nx, ny, s)
                     _add_point_rows(joints, i, px, py, du * nx, du * ny, h00, h01, h11, 1.0,
-                                    g, rows, drows, r, want_hessian)
-                    r += 2 if want_hessian else 0
+                                    g, rows, drows, r, want_rows)
+                    r += 2 if want_rows else 0
                     plink[ip] = i
                     ppts[ip, 0] = px
                     ppts[ip, 1] = py
@@ -409,10 +413,10 @@ def model(
                 nx, ny = dx / s, dy / s
                 h00, h01, h11 = _distance_hessian(du, d2u, nx, ny, s)
                 _add_point_rows(joints, i, p1x, p1y, du * nx, du * ny, h00, h01, h11, 1.0,
-                                g, rows, drows, r, want_hessian)
+                                g, rows, drows, r, want_rows)
                 _add_point_rows(joints, j, p2x, p2y, du * nx, du * ny, h00, h01, h11, -1.0,
-                                g, rows, drows, r, want_hessian)
-                r += 2 if want_hessian else 0
+                                g, rows, drows, r, want_rows)
+                r += 2 if want_rows else 0
                 la[iq] = i
                 lb[iq] = j
                 pa[iq, 0] = p1x
@@ -437,7 +441,7 @@ def model(
                     ljoint[il] = j
                     ld2u[il] = d2u
                     il += 1
-                    if want_hessian:
+                    if want_rows:
                         rows[r, j] = sign
                         drows[r, j] = d2u * sign
                         r += 1
@@ -457,6 +461,14 @@ def model(
     else:
         h = np.zeros((0, 0))
     return value, g, h, scale if scale > 0.0 else 1.0
+
+
+@njit(cache=True, nogil=True)
+def model(q, joints, orho, srho, want_hessian, rows, drows, chain, obst, pairs, fkind, fpar,
+          flim, sc):
+    """:func:`model_rows` with the task rows exactly when the Hessian is wanted."""
+    return model_rows(q, joints, orho, srho, want_hessian, want_hessian, rows, drows, chain,
+                      obst, pairs, fkind, fpar, flim, sc)
 
 
 @njit(cache=True, nogil=True)

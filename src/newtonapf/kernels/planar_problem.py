@@ -12,13 +12,16 @@ from typing import Any
 
 import numpy as np
 
-from newtonapf.assembly import Model
+from newtonapf.assembly import LazyModel, Model
 from newtonapf.errors import InputError
 from newtonapf.fields.joint_limits import JointLimitRepulsion
 from newtonapf.fields.repulsion import ObstacleRepulsion
 from newtonapf.fields.self_collision import SelfCollisionRepulsion
 from newtonapf.kernels import barrier as kb
+from newtonapf.kernels import iteration as ki
+from newtonapf.kernels import iteration_planar as kip
 from newtonapf.kernels import planar as kp
+from newtonapf.kernels import tick_common as tc
 from newtonapf.kernels import validity as kv
 from newtonapf.kernels.pool import RowPool
 from newtonapf.kernels.views import KernelProximity, make_clearance, make_evaluation
@@ -181,7 +184,8 @@ class PlanarKernel:
 
     def kernels(self) -> list:
         """The njit functions this evaluator calls (for the compile notice)."""
-        return [kp.evaluate, kp.model, kp.step_check, kv.planar_state, kv.planar_motion]
+        return [kp.evaluate, kp.model, kp.step_check, kv.planar_state, kv.planar_motion,
+                kip.safeguarded]
 
     def warm_up(self) -> None:
         """Compile (or load) every kernel now, so no run ever times a compilation."""
@@ -192,17 +196,21 @@ class PlanarKernel:
         self.step_clear(ev, np.zeros(self.nq), 1)
         self.motion_valid(q, q, 1)
         self.state_valid(q)
+        ki.warm_up(self, ev)
 
     def evaluate(self, q: np.ndarray, value: bool = True):
         """See :meth:`newtonapf.problem.Problem.evaluate`."""
         q = _configuration(self.problem, q)
         self._sync()
-        joints, orho, srho, cp, cs, cj, links, minimum, u, nrows = kp.evaluate(
-            q, value, self.chain, self.base, self.obst, self.pairs, self.fkind, self.fpar,
-            self.flim, self.sc,
-        )
-        if nrows < 0:
+        out = kp.evaluate(q, value, self.chain, self.base, self.obst, self.pairs, self.fkind,
+                          self.fpar, self.flim, self.sc)
+        if out[-1] < 0:
             _refuse(self.problem, q)
+        return self._evaluation(q, out)
+
+    def _evaluation(self, q: np.ndarray, out: tuple):
+        """The :class:`Evaluation` of what :func:`newtonapf.kernels.planar.evaluate` returned."""
+        joints, orho, srho, cp, cs, cj, links, minimum, u, nrows = out
         state = KernelPlanarState(self.nq, q, joints, orho, srho)
         state.kernel_rows = int(nrows)
         clearance = make_clearance(cp, cs, cj, self.problem.joint_rho0, links, minimum)
@@ -223,6 +231,38 @@ class PlanarKernel:
         )
         return Model(float(value), g, rows, drows, None, float(scale),
                      h if hessian else None)
+
+    def iterate(self, ev, cfg: np.ndarray, mem: np.ndarray, par: np.ndarray) -> tuple:
+        """One safeguarded iteration from ``ev`` in one kernel call.
+
+        See :mod:`newtonapf.kernels.iteration_planar`.
+
+        ``cfg``, ``mem`` and ``par`` are those of :mod:`newtonapf.kernels.iteration`;
+        ``mem`` and ``par`` are updated in place.
+
+        Returns:
+            ``(status, halvings, safety_cuts, checks, lambda, model, dq, end)``: the
+            model at ``ev`` (a :class:`~newtonapf.assembly.LazyModel`: its rows and H
+            are computed again if asked for), the step (nq,) [rad] and the
+            :class:`Evaluation` at its end (None unless ``status`` is ``ACCEPTED``).
+        """
+        self._sync()
+        start = ev
+        st = ev.state
+        if not isinstance(st, KernelPlanarState) or st.kernel_orho.shape[1] != self.obst.shape[0]:
+            start = self.evaluate(st.q, False)
+            st = start.state
+        c = start.clearance
+        status, cut, safety, checks, lam, value, g, scale, dq, q_end, end = kip.safeguarded(
+            st.kernel_q, st.kernel_joints, st.kernel_orho, st.kernel_srho, c.links,
+            c.self_pairs, float(ev.value), int(st.kernel_rows), self.chain, self.base,
+            self.cum, self.obst, self.pairs, self.fkind, self.fpar, self.flim, self.sc, cfg,
+            mem, par,
+        )
+        model = LazyModel(float(value), g, float(scale),
+                          lambda: self.model(start, bool(cfg[tc.CFG_METHOD] == tc.NEWTON)))
+        taken = self._evaluation(q_end, end) if status == ki.ACCEPTED else None
+        return int(status), int(cut), int(safety), int(checks), float(lam), model, dq, taken
 
     def step_clear(self, start, dq: np.ndarray, max_evals: int) -> tuple[bool, int]:
         """The conservative advancement of the step check, short of the end point."""

@@ -403,12 +403,13 @@ def count_terms(q, orho, srho, fkind, fpar, flim, sc):
 
 
 @njit(cache=True, nogil=True)
-def model(q, org, axes, seg_a, seg_b, ee, orho, srho, want_hessian, rows, drows, caps, capj,
-          obst, hull, pairs, fkind, fpar, flim, sc):
+def model_rows(q, org, axes, seg_a, seg_b, ee, orho, srho, want_hessian, want_rows, rows,
+               drows, caps, capj, obst, hull, pairs, fkind, fpar, flim, sc):
     """The gradient and H (suffix sums) at an evaluated configuration; B, D B into rows.
 
     ``rows``/``drows`` are zeros (K, nq) from the caller (K from :func:`evaluate`), or
-    (0, nq) without the Hessian.
+    (0, nq) without the Hessian; with ``want_rows`` False they are left alone (the
+    fused iteration's safeguarded step needs H only).
 
     Returns:
         value [J], g (nq,), h (nq, nq) or (0, 0), scale.
@@ -440,7 +441,7 @@ def model(q, org, axes, seg_a, seg_b, ee, orho, srho, want_hessian, rows, drows,
     for a in range(3):
         h[a, a] = k_att
     _add_point(axes, org, moved_ee, ee[9], ee[10], ee[11], k_att * ex, k_att * ey, k_att * ez,
-               h, 1.0, g, rows, drows, 0, want_hessian)
+               h, 1.0, g, rows, drows, 0, want_rows)
     pm[0] = moved_ee
     pp[0, 0], pp[0, 1], pp[0, 2] = ee[9], ee[10], ee[11]
     ph[0] = h
@@ -461,11 +462,11 @@ def model(q, org, axes, seg_a, seg_b, ee, orho, srho, want_hessian, rows, drows,
         for k in range(moved_ee):
             g[k] += k_ori * (axes[k, 0] * e[0] + axes[k, 1] * e[1] + axes[k, 2] * e[2])
             scale += k_ori * (axes[k, 0] ** 2 + axes[k, 1] ** 2 + axes[k, 2] ** 2)
-            if want_hessian:
+            if want_rows:
                 for a in range(3):
                     rows[r + a, k] = axes[k, a]
                     drows[r + a, k] = k_ori * axes[k, a]
-        r += 3 if want_hessian else 0
+        r += 3 if want_rows else 0
     ip = 1
     iq = 0
     il = 0
@@ -486,8 +487,8 @@ def model(q, org, axes, seg_a, seg_b, ee, orho, srho, want_hessian, rows, drows,
                     _distance_hessian(du, d2u, nx, ny, nz, kappa, h)
                     mv = capj[i] + 1
                     _add_point(axes, org, mv, px, py, pz, du * nx, du * ny, du * nz, h, 1.0,
-                               g, rows, drows, r, want_hessian)
-                    r += 3 if want_hessian else 0
+                               g, rows, drows, r, want_rows)
+                    r += 3 if want_rows else 0
                     pm[ip] = mv
                     pp[ip, 0], pp[ip, 1], pp[ip, 2] = px, py, pz
                     ph[ip] = h
@@ -515,10 +516,10 @@ def model(q, org, axes, seg_a, seg_b, ee, orho, srho, want_hessian, rows, drows,
                 nx, ny, nz = dx / s, dy / s, dz / s
                 _distance_hessian(du, d2u, nx, ny, nz, 1.0 / s, h)
                 _add_point(axes, org, capj[i] + 1, p1x, p1y, p1z, du * nx, du * ny, du * nz,
-                           h, 1.0, g, rows, drows, r, want_hessian)
+                           h, 1.0, g, rows, drows, r, want_rows)
                 _add_point(axes, org, capj[j] + 1, p2x, p2y, p2z, du * nx, du * ny, du * nz,
-                           h, -1.0, g, rows, drows, r, want_hessian)
-                r += 3 if want_hessian else 0
+                           h, -1.0, g, rows, drows, r, want_rows)
+                r += 3 if want_rows else 0
                 ma[iq] = capj[i] + 1
                 mb[iq] = capj[j] + 1
                 pa[iq, 0], pa[iq, 1], pa[iq, 2] = p1x, p1y, p1z
@@ -538,7 +539,7 @@ def model(q, org, axes, seg_a, seg_b, ee, orho, srho, want_hessian, rows, drows,
                     lj[il] = j
                     ld[il] = d2u
                     il += 1
-                    if want_hessian:
+                    if want_rows:
                         rows[r, j] = sign
                         drows[r, j] = d2u * sign
                         r += 1
@@ -563,6 +564,18 @@ def model(q, org, axes, seg_a, seg_b, ee, orho, srho, want_hessian, rows, drows,
     else:
         hh = np.zeros((0, 0))
     return value, g, hh, scale if scale > 0.0 else 1.0
+
+
+@njit(cache=True, nogil=True)
+def model(q, org, axes, seg_a, seg_b, ee, orho, srho, want_hessian, rows, drows, caps, capj,
+          obst, hull, pairs, fkind, fpar, flim, sc):
+    """:func:`model_rows` with the task rows exactly when the Hessian is wanted.
+
+    Returns:
+        value [J], g (nq,), h (nq, nq) or (0, 0), scale.
+    """
+    return model_rows(q, org, axes, seg_a, seg_b, ee, orho, srho, want_hessian, want_hessian,
+                      rows, drows, caps, capj, obst, hull, pairs, fkind, fpar, flim, sc)
 
 
 @njit(cache=True, nogil=True)

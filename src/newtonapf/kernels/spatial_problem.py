@@ -15,11 +15,14 @@ from typing import Any
 
 import numpy as np
 
-from newtonapf.assembly import Model
+from newtonapf.assembly import LazyModel, Model
 from newtonapf.fields.joint_limits import JointLimitRepulsion
 from newtonapf.fields.repulsion import ObstacleRepulsion
 from newtonapf.fields.self_collision import SelfCollisionRepulsion
+from newtonapf.kernels import iteration as ki
+from newtonapf.kernels import iteration_spatial as kis
 from newtonapf.kernels import spatial as ks
+from newtonapf.kernels import tick_common as tc
 from newtonapf.kernels import validity as kv
 from newtonapf.kernels.obstacle_pack import ObstaclePacker
 from newtonapf.kernels.planar_problem import _checked, _configuration, _refuse, pack_fields
@@ -227,7 +230,8 @@ class SpatialKernel:
 
     def kernels(self) -> list:
         """The njit functions this evaluator calls (for the compile notice)."""
-        return [ks.evaluate, ks.model, ks.step_check, kv.spatial_state, kv.spatial_motion]
+        return [ks.evaluate, ks.model, ks.step_check, kv.spatial_state, kv.spatial_motion,
+                kis.safeguarded]
 
     def warm_up(self) -> None:
         """Compile (or load) every kernel now, so no run ever times a compilation."""
@@ -238,18 +242,24 @@ class SpatialKernel:
         self.step_clear(ev, np.zeros(self.nq), 1)
         self.motion_valid(q, q, 1)
         self.state_valid(q)
+        ki.warm_up(self, ev)
 
     def evaluate(self, q: np.ndarray, value: bool = True):
         """See :meth:`newtonapf.problem.Problem.evaluate`."""
         q = _configuration(self.problem, q)
         self._sync()
-        (t_world, org, axes, seg_a, seg_b, ee, p_ee, r_ee, orho, srho, cp, cs, cj, links,
-         minimum, u, nrows) = ks.evaluate(
+        out = ks.evaluate(
             q, value, self.jp, self.jax, self.caps, self.capj, self.eep, self.lim, self.obst,
             self.hull, self.pairs, self.fkind, self.fpar, self.flim, self.sc,
         )
-        if nrows < 0:
+        if out[-1] < 0:
             _refuse(self.problem, q)
+        return self._evaluation(q, out)
+
+    def _evaluation(self, q: np.ndarray, out: tuple):
+        """The :class:`Evaluation` of what :func:`newtonapf.kernels.spatial.evaluate` returned."""
+        (t_world, org, axes, seg_a, seg_b, ee, p_ee, r_ee, orho, srho, cp, cs, cj, links,
+         minimum, u, nrows) = out
         state = self._state(self.robot, q, t_world, org, axes, seg_a, seg_b, ee, p_ee, r_ee,
                             orho, srho)
         state.kernel_rows = int(nrows)
@@ -276,6 +286,30 @@ class SpatialKernel:
             self.sc,
         )
         return Model(float(value), g, rows, drows, None, float(scale), h if hessian else None)
+
+    def iterate(self, ev, cfg: np.ndarray, mem: np.ndarray, par: np.ndarray) -> tuple:
+        """One safeguarded iteration from ``ev`` in one kernel call.
+
+        See :mod:`newtonapf.kernels.iteration_spatial` and
+        :meth:`newtonapf.kernels.planar_problem.PlanarKernel.iterate`, whose returns
+        these are.
+        """
+        self._sync()
+        start = self._own(ev)
+        st = start.state
+        c = start.clearance
+        arm = (self.jp, self.jax, self.caps, self.capj, self.eep, self.lim, self.obst,
+               self.hull, self.pairs, self.fkind, self.fpar, self.flim, self.sc, self.reach,
+               self.after, self.support)
+        status, cut, safety, checks, lam, value, g, scale, dq, q_end, end = kis.safeguarded(
+            st.kernel_q, st.kernel_org, st.kernel_axes, st.kernel_seg_a, st.kernel_seg_b,
+            st.kernel_ee, st.kernel_orho, st.kernel_srho, c.links, c.self_pairs,
+            float(ev.value), arm, cfg, mem, par,
+        )
+        model = LazyModel(float(value), g, float(scale),
+                          lambda: self.model(start, bool(cfg[tc.CFG_METHOD] == tc.NEWTON)))
+        taken = self._evaluation(q_end, end) if status == ki.ACCEPTED else None
+        return int(status), int(cut), int(safety), int(checks), float(lam), model, dq, taken
 
     def step_clear(self, start, dq: np.ndarray, max_evals: int) -> tuple[bool, int]:
         """The conservative advancement of the step check, short of the end point."""

@@ -10,9 +10,12 @@ decisions on the same numbers.
 Configuration array ``cfg`` (see the ``CFG_*`` indices): tick length, the law's gain,
 the barrier rate, the horizon, the rows' penalties, the check's query budget, the
 method, momentum's beta, the damping rule's shift and floor, whether the filter is
-on, the sweep rows' reach and the self pairs' margin
-(:data:`newtonapf.control.filter.SELF_MARGIN`). Memory array ``mem`` (nq + 2,):
-Newton's Levenberg-Marquardt boost, whether momentum has a velocity, and that velocity.
+on, the sweep rows' reach, the self pairs' margin
+(:data:`newtonapf.control.filter.SELF_MARGIN`) and whether the tick follows a route
+(the fallback's waypoint is then given in ``target``, and the displacement target is
+the way to it instead of the method's direction: :mod:`newtonapf.control.route`).
+Memory array ``mem`` (nq + 2,): Newton's Levenberg-Marquardt boost, whether momentum has
+a velocity, and that velocity.
 """
 
 from __future__ import annotations
@@ -24,8 +27,9 @@ from newtonapf.kernels import otg, qp
 from newtonapf.kernels.linalg import safeguarded_step
 
 (CFG_DT, CFG_GAIN, CFG_GAMMA, CFG_HORIZON, CFG_HARD, CFG_SOFT, CFG_MAX_EVALS, CFG_METHOD,
- CFG_BETA, CFG_SHIFT, CFG_FLOOR, CFG_FILTER, CFG_SWEEP_REACH, CFG_SELF_MARGIN) = range(14)
-CFG_SIZE = 14
+ CFG_BETA, CFG_SHIFT, CFG_FLOOR, CFG_FILTER, CFG_SWEEP_REACH, CFG_SELF_MARGIN,
+ CFG_ROUTE) = range(15)
+CFG_SIZE = 15
 
 NEWTON, GD, MOMENTUM = 0, 1, 2
 """Method codes of ``cfg[CFG_METHOD]``, in :data:`newtonapf.solver.directions.METHODS`'s order."""
@@ -169,10 +173,21 @@ def held(q, g, room_lo, room_hi):
 
 
 @njit(cache=True, nogil=True)
-def _solve_free(g, h, scale, free, cfg, mem, d):
-    """The method's direction over the joints ``free`` into ``d`` (0 elsewhere)."""
+def solve_free(g, h, scale, free, cfg, mem, d):
+    """The method's raw direction over the joints ``free`` into ``d`` (0 elsewhere).
+
+    Newton's is the safeguarded rule's ``-(H + lambda I)^-1 g`` on the free joints, with
+    ``lambda0 = (floor + boost) * scale`` (as :func:`newtonapf.solver.newton.newton_step`
+    with :class:`~newtonapf.solver.directions.NewtonDirection`'s boost); the gradient
+    methods' is ``-g``.
+
+    Returns:
+        ``(ok, lambda)``: ok is False on a numerical failure (a non-finite H or g);
+        lambda is Newton's damping (0 for the gradient methods and for a zero g).
+    """
     n = g.shape[0]
     d[:] = 0.0
+    lam = 0.0
     if int(cfg[CFG_METHOD]) == NEWTON:
         nfree = 0
         for i in range(n):
@@ -196,16 +211,16 @@ def _solve_free(g, h, scale, free, cfg, mem, d):
         if anyg:
             lam0 = cfg[CFG_FLOOR] * scale + mem[0] * scale
             df = np.empty(nfree)
-            _, _, _, _, ok = safeguarded_step(hf, gf, lam0, cfg[CFG_SHIFT], df)
+            lam, _, _, _, ok = safeguarded_step(hf, gf, lam0, cfg[CFG_SHIFT], df)
             if not ok:
-                return False
+                return False, lam
             for a in range(nfree):
                 d[idx[a]] = df[a]
     else:
         for i in range(n):
             if free[i]:
                 d[i] = -g[i]
-    return True
+    return True, lam
 
 
 @njit(cache=True, nogil=True)
@@ -224,7 +239,8 @@ def descent(q, g, h, scale, has_limits, room_lo, room_hi, cfg, mem, d):
         for i in range(n):
             if held(q[i], g[i], room_lo[i], room_hi[i]):
                 free[i] = False
-    if not _solve_free(g, h, scale, free, cfg, mem, d):
+    ok, _ = solve_free(g, h, scale, free, cfg, mem, d)
+    if not ok:
         return False
     if int(cfg[CFG_METHOD]) == MOMENTUM and mem[1] > 0.0:
         for i in range(n):
@@ -232,6 +248,20 @@ def descent(q, g, h, scale, has_limits, room_lo, room_hi, cfg, mem, d):
     for i in range(n):
         if not np.isfinite(d[i]):
             return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def toward_route(q, cfg, target, d):
+    """With ``cfg[CFG_ROUTE]``, ``d = waypoint - q`` (the waypoint is in ``target``).
+
+    Returns:
+        Whether the tick follows a route (``d`` is then its displacement target).
+    """
+    if cfg[CFG_ROUTE] <= 0.0:
+        return False
+    for k in range(q.shape[0]):
+        d[k] = target[k] - q[k]
     return True
 
 

@@ -338,7 +338,8 @@ def tick(q, chain, base, cum, obst, pairs, fkind, fpar, flim, sc, vel, forecast,
         mem: (nq + 2,) the direction's memory, updated.
         lam: (cap,) the filter's multipliers.
         nlam: (1,) int64, how many multipliers ``lam`` holds.
-        target: (nq,) filled with the target velocity the generator tracked [rad/s].
+        target: (nq,) filled with the target velocity the generator tracked [rad/s];
+            given the route's waypoint [rad] when ``cfg`` says the tick follows one.
         info: (6,) filled with kind, cuts, checks, infeasible, hard rows, soft rows.
 
     Returns:
@@ -366,8 +367,9 @@ def tick(q, chain, base, cum, obst, pairs, fkind, fpar, flim, sc, vel, forecast,
         tc.adopt(q, cmd, p1, v1, a1)
         info[0] = tc.RECOVERY
         return joints, orho, srho, cp, cs, margins, links, minimum, u, nrows
-    if not _direction(q, joints, orho, srho, nrows, chain, obst, pairs, fkind, fpar, flim, sc,
-                      cfg, mem, d, room_lo, room_hi):
+    if not tc.toward_route(q, cfg, target, d) and not _direction(
+            q, joints, orho, srho, nrows, chain, obst, pairs, fkind, fpar, flim, sc, cfg, mem,
+            d, room_lo, room_hi):
         tc.failed(cfg, mem)
         target[:] = 0.0
         otg.step(q, cmd[1], cmd[2], target, amax, jmax, dt, p1, v1, a1)

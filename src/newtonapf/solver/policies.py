@@ -24,6 +24,7 @@ import numpy as np
 
 from newtonapf.assembly import Model
 from newtonapf.problem import Evaluation, Problem
+from newtonapf.solver.compiled_step import fused_step
 from newtonapf.solver.directions import METHODS, Direction
 from newtonapf.solver.safety import step_is_safe
 
@@ -106,6 +107,15 @@ class StepPolicy(ABC):
     ) -> StepOutcome:
         """One step from ``ev`` along ``direction`` on ``model``."""
 
+    def fused(
+        self, problem: Problem, ev: Evaluation, direction: Direction
+    ) -> StepOutcome | None:
+        """The model and :meth:`step` in one compiled call, or None where it cannot run.
+
+        The default never can; see :class:`SafeguardedStep`.
+        """
+        return None
+
 
 class PaperStep(StepPolicy):
     """Eqs. 7-9: a step of fixed length alpha [rad] along the normalised direction.
@@ -174,6 +184,13 @@ class SafeguardedStep(StepPolicy):
         self.max_cuts = max_cuts
         self.level = 0
         """The halving accepted by the last step (directions without a natural length)."""
+
+    def fused(
+        self, problem: Problem, ev: Evaluation, direction: Direction
+    ) -> StepOutcome | None:
+        """See :meth:`StepPolicy.fused`: :func:`newtonapf.solver.compiled_step.fused_step`."""
+        out = fused_step(self, problem, ev, direction)
+        return None if out is None else StepOutcome(*out)
 
     def step(
         self, problem: Problem, ev: Evaluation, model: Model, direction: Direction

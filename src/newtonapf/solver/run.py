@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -355,7 +356,7 @@ def solve(
                     break
                 it += 1
                 ev = out.end
-                norm = float(np.linalg.norm(out.dq))
+                norm = math.sqrt(float(out.dq @ out.dq))
                 error, angle, reached = at_goal(ev)
                 rec.record(ev, angle, norm, out.damping, out.cuts, out.checks)
                 if reached and goal_iteration < 0:

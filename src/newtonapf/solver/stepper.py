@@ -2,7 +2,9 @@
 
 A :class:`Stepper` holds a problem, a direction (with its memory) and a step policy. Its
 :meth:`Stepper.step` builds the local model at the current evaluation, asks the policy
-for a safe step along the direction, and checks that nothing numerical went wrong. The
+for a safe step along the direction, and checks that nothing numerical went wrong.
+Where the policy can run fused (:meth:`~newtonapf.solver.policies.StepPolicy.fused`:
+the safeguarded policy on a compiled problem), model and step are one kernel call. The
 planner (:func:`newtonapf.solver.run.solve`) and the real-time controller both drive
 the same object, so the two cannot drift apart.
 """
@@ -46,10 +48,12 @@ class Stepper:
             NumericalError: When g or the step is not finite, or linear algebra failed.
         """
         try:
-            model = self.problem.model(ev, hessian=self.direction.needs_hessian)
-            if not np.all(np.isfinite(model.g)):
-                raise NumericalError("the gradient is not finite")
-            out = self.policy.step(self.problem, ev, model, self.direction)
+            out = self.policy.fused(self.problem, ev, self.direction)
+            if out is None:
+                model = self.problem.model(ev, hessian=self.direction.needs_hessian)
+                if not np.all(np.isfinite(model.g)):
+                    raise NumericalError("the gradient is not finite")
+                out = self.policy.step(self.problem, ev, model, self.direction)
         except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError) as e:
             raise NumericalError(str(e) or type(e).__name__) from e
         if out.accepted and not (np.all(np.isfinite(out.dq)) and np.isfinite(out.end.value)):
