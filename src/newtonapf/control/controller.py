@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from newtonapf.control.check import TrackCheck, TrackChecker, joint_room
-from newtonapf.control.filter import DEFAULT_HORIZON, SafetyFilter
+from newtonapf.control.filter import DEFAULT_HORIZON, ROUTE_MARGIN, SafetyFilter
 from newtonapf.control.fused import fused_for
 from newtonapf.control.law import DEFAULT_GAIN, TrackingLaw, braking_speed, full_speed
 from newtonapf.control.limits import (
@@ -469,6 +469,7 @@ class Controller:
         lo, hi = self._box(q)
         if self.filter is None:
             return np.clip(nominal, lo, hi)
+        self.filter.obstacle_margin = 0.0 if self.route_target is None else ROUTE_MARGIN
         out = self.filter(ev, nominal, lo, hi)
         if out.infeasible:
             self.infeasible_ticks += 1

@@ -56,6 +56,15 @@ DEFAULT_HORIZON = 0.5
 """Prediction horizon ``control.horizon`` [s]: about the time a 7-DOF arm at 10 rad/s^2
 needs to move a link 0.2 m sideways from rest, the width of a 0.1 m sphere's way."""
 
+ROUTE_MARGIN = 0.005
+"""Clearance [m] the hard rows keep from an obstacle's zone while a route is followed:
+``h = rho - rho0 - ROUTE_MARGIN``. A route's waypoint pulls with no repulsion, so that
+only the barrier holds the arm off what blocks it, and it held it ever closer, at
+3e-5 m in the blocked route of ``tests/test_control_fallback.py``; there no track
+could be proved clear within the check's query budget, not even one leading away, and
+the arm stood still through 67 plans in 40 s. With the margin it stays 5 mm clear, the
+route is given up, and the method's law lifts it off."""
+
 SELF_MARGIN = 0.008
 """Clearance [m] the filter keeps between a self pair and its zone (``self_rho0``).
 
@@ -110,6 +119,9 @@ class SafetyFilter:
         self.horizon = float(horizon)
         self.weights = 1.0 / self.vmax**2
         self._lam = np.zeros(0)
+        self.obstacle_margin = 0.0
+        """Clearance [m] kept from the obstacles' zones: :data:`ROUTE_MARGIN` while the
+        controller follows a route of its fallback, else 0 (set by the controller)."""
         self.forecast: dict[int, np.ndarray] = {}
         """Obstacle index -> (K, d) its reference point at K instants from now to
         ``now + horizon``: its known motion (a scene's ``path``). Obstacles not in it are
@@ -179,7 +191,8 @@ class SafetyFilter:
         """Barrier rows ``n^T J v >= n . v_obs - gamma (rho - rho0)`` of obstacle contacts."""
         jac = state.point_jacobians(c.link, c.point)
         a = np.einsum("mk,mkn->mn", c.normal, jac)
-        b = np.einsum("mk,mk->m", c.normal, v_obs) - self.gamma * (c.rho - rho0)
+        b = np.einsum("mk,mk->m", c.normal, v_obs) - self.gamma * (
+            c.rho - rho0 - self.obstacle_margin)
         return a, b
 
     def _sweep_rows(self, state, v_obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

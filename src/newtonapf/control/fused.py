@@ -84,13 +84,19 @@ class FusedTick:
         if damping is not None:
             cfg[tc.CFG_SHIFT], cfg[tc.CFG_FLOOR] = damping.shift, damping.floor
         if filt is not None:
-            from newtonapf.control.filter import HARD_PENALTY, SELF_MARGIN, SOFT_PENALTY
+            from newtonapf.control.filter import (
+                HARD_PENALTY,
+                ROUTE_MARGIN,
+                SELF_MARGIN,
+                SOFT_PENALTY,
+            )
 
             cfg[tc.CFG_FILTER] = 1.0
             cfg[tc.CFG_GAMMA] = filt.gamma
             cfg[tc.CFG_HORIZON] = filt.horizon
             cfg[tc.CFG_HARD], cfg[tc.CFG_SOFT] = HARD_PENALTY, SOFT_PENALTY
             cfg[tc.CFG_SELF_MARGIN] = SELF_MARGIN
+            cfg[tc.CFG_ROUTE_MARGIN] = ROUTE_MARGIN
             cfg[tc.CFG_SWEEP_REACH] = max(
                 (f.reach for f in problem.fields[len(problem.goal_fields):]),
                 default=problem.rho0)

@@ -13,7 +13,9 @@ method, momentum's beta, the damping rule's shift and floor, whether the filter 
 on, the sweep rows' reach, the self pairs' margin
 (:data:`newtonapf.control.filter.SELF_MARGIN`) and whether the tick follows a route
 (the fallback's waypoint is then given in ``target``, and the displacement target is
-the way to it instead of the method's direction: :mod:`newtonapf.control.route`).
+the way to it instead of the method's direction: :mod:`newtonapf.control.route`), with
+the obstacle pairs' margin while it does
+(:data:`newtonapf.control.filter.ROUTE_MARGIN`).
 Memory array ``mem`` (nq + 2,): Newton's Levenberg-Marquardt boost, whether momentum has
 a velocity, and that velocity.
 """
@@ -28,8 +30,8 @@ from newtonapf.kernels.linalg import safeguarded_step
 
 (CFG_DT, CFG_GAIN, CFG_GAMMA, CFG_HORIZON, CFG_HARD, CFG_SOFT, CFG_MAX_EVALS, CFG_METHOD,
  CFG_BETA, CFG_SHIFT, CFG_FLOOR, CFG_FILTER, CFG_SWEEP_REACH, CFG_SELF_MARGIN,
- CFG_ROUTE) = range(15)
-CFG_SIZE = 15
+ CFG_ROUTE, CFG_ROUTE_MARGIN) = range(16)
+CFG_SIZE = 16
 
 NEWTON, GD, MOMENTUM = 0, 1, 2
 """Method codes of ``cfg[CFG_METHOD]``, in :data:`newtonapf.solver.directions.METHODS`'s order."""
@@ -263,6 +265,12 @@ def toward_route(q, cfg, target, d):
     for k in range(q.shape[0]):
         d[k] = target[k] - q[k]
     return True
+
+
+@njit(cache=True, nogil=True)
+def obstacle_margin(cfg):
+    """The clearance [m] the filter keeps from the obstacles' zones on this tick."""
+    return cfg[CFG_ROUTE_MARGIN] if cfg[CFG_ROUTE] > 0.0 else 0.0
 
 
 @njit(cache=True, nogil=True)

@@ -58,11 +58,13 @@ def _self_points(joints, i, j):
 
 
 @njit(cache=True, nogil=True)
-def _hard_rows(joints, orho, srho, obst, pairs, vel, chain, sc, gamma, margin, rows, b):
+def _hard_rows(joints, orho, srho, obst, pairs, vel, chain, sc, gamma, margin, omargin, rows,
+               b):
     """The filter's hard rows into ``rows``/``b``; returns their count.
 
     ``margin`` [m]: the clearance kept from a self pair's zone
-    (:data:`newtonapf.control.filter.SELF_MARGIN`).
+    (:data:`newtonapf.control.filter.SELF_MARGIN`); ``omargin`` [m]: from an obstacle's
+    (:func:`~newtonapf.kernels.tick_common.obstacle_margin`).
     """
     n = joints.shape[0] - 1
     m = obst.shape[0]
@@ -76,7 +78,7 @@ def _hard_rows(joints, orho, srho, obst, pairs, vel, chain, sc, gamma, margin, r
                 row[:] = 0.0
                 _row(joints, i, px, py, nx, ny, row)
                 rows[r, :] = row
-                b[r] = nx * vel[o, 0] + ny * vel[o, 1] - gamma * (orho[i, o] - rho0)
+                b[r] = nx * vel[o, 0] + ny * vel[o, 1] - gamma * (orho[i, o] - rho0 - omargin)
                 r += 1
     sreach, srho0 = sc[kp.SELF_REACH], sc[kp.SELF_RHO0]
     for p in range(pairs.shape[0]):
@@ -388,7 +390,7 @@ def tick(q, chain, base, cum, obst, pairs, fkind, fpar, flim, sc, vel, forecast,
         rows = np.zeros((cap, n))
         b = np.empty(cap)
         nhard = _hard_rows(joints, orho, srho, obst, pairs, vel, chain, sc, cfg[tc.CFG_GAMMA],
-                           cfg[tc.CFG_SELF_MARGIN], rows, b)
+                           cfg[tc.CFG_SELF_MARGIN], tc.obstacle_margin(cfg), rows, b)
         nrow = nhard
         if cfg[tc.CFG_HORIZON] > 0.0:
             nrow = _soft_rows(joints, obst, vel, forecast, has_forecast, chain, sc, cfg, rows,

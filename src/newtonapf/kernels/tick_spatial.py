@@ -54,11 +54,12 @@ def _self_points(seg_a, seg_b, i, j):
 
 @njit(cache=True, nogil=True)
 def _hard_rows(org, axes, seg_a, seg_b, capj, caps, orho, srho, obst, hull, pairs, vel, sc,
-               gamma, margin, rows, b):
+               gamma, margin, omargin, rows, b):
     """The filter's hard rows into ``rows``/``b``; returns their count.
 
     ``margin`` [m]: the clearance kept from a self pair's zone
-    (:data:`newtonapf.control.filter.SELF_MARGIN`).
+    (:data:`newtonapf.control.filter.SELF_MARGIN`); ``omargin`` [m]: from an obstacle's
+    (:func:`~newtonapf.kernels.tick_common.obstacle_margin`).
     """
     n = org.shape[0]
     n_l = seg_a.shape[0]
@@ -76,7 +77,7 @@ def _hard_rows(org, axes, seg_a, seg_b, capj, caps, orho, srho, obst, hull, pair
                 _row(org, axes, capj, i, px, py, pz, nx, ny, nz, row)
                 rows[r, :] = row
                 b[r] = (nx * vel[o, 0] + ny * vel[o, 1] + nz * vel[o, 2]
-                        - gamma * (orho[i, o] - rho0))
+                        - gamma * (orho[i, o] - rho0 - omargin))
                 r += 1
     sreach, srho0 = sc[ks.SC_SELF_REACH], sc[ks.SC_SELF_RHO0]
     for p in range(pairs.shape[0]):
@@ -447,7 +448,8 @@ def tick(q, jp, jax, caps, capj, eep, lim, obst, hull, pairs, fkind, fpar, flim,
         rows = np.zeros((cap, n))
         b = np.empty(cap)
         nhard = _hard_rows(org, axes, seg_a, seg_b, capj, caps, orho, srho, obst, hull, pairs,
-                           vel, sc, cfg[tc.CFG_GAMMA], cfg[tc.CFG_SELF_MARGIN], rows, b)
+                           vel, sc, cfg[tc.CFG_GAMMA], cfg[tc.CFG_SELF_MARGIN],
+                           tc.obstacle_margin(cfg), rows, b)
         nrow = nhard
         if cfg[tc.CFG_HORIZON] > 0.0:
             nrow = _soft_rows(org, axes, seg_a, seg_b, capj, caps, obst, vel, forecast,
