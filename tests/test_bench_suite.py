@@ -278,7 +278,11 @@ def test_bench_on_a_local_cluster_from_the_command_line(tmp_path: Path) -> None:
 
 
 def test_an_interrupted_sweep_keeps_its_rows_and_resumes(tmp_path: Path) -> None:
+    # Gradient descent under the paper's fixed step: each run takes its 2000 iterations
+    # (about half a second), so the interrupt lands while runs remain. (Under the
+    # safeguarded step the runs, since fused, ended before the signal.)
     path = _write(tmp_path, TOML + '\n[[variants]]\n"solver.method" = "gd"\n'
+                                   '"solver.step" = "paper"\n'
                                    '"solver.max_iterations" = 2000\n')
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "newtonapf", "bench", str(path), "--workers", "1",
