@@ -1,6 +1,6 @@
 """The fused planning iteration equals the Python iteration, step for step.
 
-With the compiled kernels, a safeguarded step runs as one kernel call
+With the compiled kernels, a safeguarded or paper-policy step runs as one kernel call
 (:mod:`newtonapf.solver.compiled_step`); with ``compiled_step.ENABLED`` off, the same
 step runs from Python (model, direction, policy, continuous check), on the same
 kernels. Both must take the same steps: the same iterates to the last bit, the same
@@ -27,6 +27,7 @@ pytestmark = pytest.mark.skipif(backend_name() == "numpy",
                                 reason="the fused iteration needs the compiled kernels")
 
 METHODS = ("newton", "gd", "momentum")
+STEPS = ("safeguarded", "paper")
 SERIES = ("q", "potential", "step_norm", "damping", "cuts", "checks", "clearance_links",
           "clearance_self", "joint_margin")
 
@@ -46,12 +47,13 @@ def _assert_same(a, b):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
 
 
+@pytest.mark.parametrize("step", STEPS)
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("seed", range(4))
-def test_planar_clutter_runs_are_identical(method, seed, monkeypatch):
+def test_planar_clutter_runs_are_identical(method, seed, step, monkeypatch):
     rng = np.random.default_rng(100 + seed)
     scene = random_cluttered_scene(rng)
-    settings = SolverSettings(method=method, max_iterations=150)
+    settings = SolverSettings(method=method, step=step, max_iterations=150)
     a, b = _both(scene.problem, scene.q0, settings, monkeypatch)
     _assert_same(a, b)
 
@@ -65,10 +67,11 @@ def _clamped_chain():
     return scene.problem, q0
 
 
+@pytest.mark.parametrize("step", STEPS)
 @pytest.mark.parametrize("method", METHODS)
-def test_runs_with_joints_blocked_at_their_limits_are_identical(method, monkeypatch):
+def test_runs_with_joints_blocked_at_their_limits_are_identical(method, step, monkeypatch):
     problem, q0 = _clamped_chain()
-    settings = SolverSettings(method=method, max_iterations=120)
+    settings = SolverSettings(method=method, step=step, max_iterations=120)
     a, b = _both(problem, q0, settings, monkeypatch)
     _assert_same(a, b)
     # The run did press joints against their limits and went on from there.
@@ -79,13 +82,15 @@ def test_runs_with_joints_blocked_at_their_limits_are_identical(method, monkeypa
 SPATIAL = ("iiwa_spheres", "iiwa_pose", "panda_shelf")
 
 
+@pytest.mark.parametrize("step", STEPS)
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("name", SPATIAL)
-def test_spatial_scene_runs_are_identical(name, method, monkeypatch):
+def test_spatial_scene_runs_are_identical(name, method, step, monkeypatch):
     from importlib.resources import files
 
     scene = load_scene(files("newtonapf.scenes") / f"{name}.toml")
-    settings = replace(scene.settings, method=method, max_iterations=120)
+    settings = replace(scene.settings, method=method, step=step, damping=None,
+                       max_iterations=120)
     a, b = _both(scene.problem, scene.q0, settings, monkeypatch)
     _assert_same(a, b)
 
@@ -151,7 +156,7 @@ def test_the_outcomes_model_is_the_model_at_the_start(method):
 
 
 def test_the_paper_damping_rule_keeps_the_python_iteration(monkeypatch):
-    """Newton's spectral (paper) damping is not fused: its step is the Python one."""
+    """Newton's spectral damping under the safeguarded policy is not fused."""
     from newtonapf.solver.newton import Damping
 
     rng = np.random.default_rng(5)
@@ -196,3 +201,27 @@ def test_momentums_retry_without_its_memory_is_the_same(monkeypatch):
         a, b = _both(problem, q0, settings, monkeypatch)
         _assert_same(a, b)
     assert sum(retries) >= 2  # the Python run (the second) did retry, more than once
+
+
+def test_the_paper_policy_declines_above_32_free_joints(monkeypatch):
+    """Its spectral rule is NumPy's there: the kernel declines, the Python step decides."""
+    chain = PlanarChain(0.03, 40)
+    q0 = np.full(40, 0.05)
+    problem = build_problem(chain, np.array([[3.0, 3.0]]), 0.05, np.array([0.4, 0.9]), q0,
+                            self_collision=False).problem
+    kernel = problem._kernel
+    answers = []
+    iterate = kernel.iterate
+
+    def counted(*a):
+        out = iterate(*a)
+        answers.append(out[0])
+        return out
+
+    monkeypatch.setattr(kernel, "iterate", counted)
+    settings = SolverSettings(step="paper", max_iterations=20)
+    a, b = _both(problem, q0, settings, monkeypatch)
+    _assert_same(a, b)
+    from newtonapf.kernels.iteration import DECLINED
+
+    assert answers and set(answers) == {DECLINED} and a.iterations > 0

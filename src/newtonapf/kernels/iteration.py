@@ -8,6 +8,11 @@ of each trial and the evaluation at its end. What does not depend on the robot l
 here, written as the reference does it, so the fused iteration and the Python one take
 the same steps on the same numbers.
 
+The ``paper`` policy (:class:`newtonapf.solver.policies.PaperStep`) is fused the same
+way: its direction (Newton's spectral damped-least-squares rule, or the gradient), the
+normalisation of eqs. 7-9 with momentum's velocity, and the safety halvings of the
+fixed step, each checked and evaluated at its end.
+
 The direction's configuration and memory are the control tick's (``cfg``, ``mem`` of
 :mod:`newtonapf.kernels.tick_common`: method, momentum's beta, the damping rule's shift
 and floor; Newton's boost, momentum's velocity). The policy's parameters ``par``
@@ -21,13 +26,20 @@ import numpy as np
 from numba import njit
 
 from newtonapf.kernels import tick_common as tc
+from newtonapf.kernels.dls import dls_step
 
-PAR_MAX_STEP, PAR_MAX_CUTS, PAR_LEVEL, PAR_MAX_EVALS = range(4)
-PAR_SIZE = 4
+(PAR_MAX_STEP, PAR_MAX_CUTS, PAR_LEVEL, PAR_MAX_EVALS, PAR_ALPHA, PAR_EPSILON,
+ PAR_LAMBDA_MAX) = range(7)
+PAR_SIZE = 7
 
-ACCEPTED, REFUSED, NO_STEP, NUMERICAL = range(4)
+ACCEPTED, REFUSED, NO_STEP, NUMERICAL, DECLINED = range(5)
 """What a fused iteration did: a step taken; every halving refused; a zero direction;
-a non-finite gradient or Hessian (the run then ends with ``numerical_error``)."""
+a non-finite gradient or Hessian (the run then ends with ``numerical_error``); declined,
+nothing changed (the paper policy's spectral rule above :data:`SPECTRAL_JOINTS` free
+joints, or where the compiled rule gives up: the Python iteration then decides)."""
+
+SPECTRAL_JOINTS = 32
+"""As :data:`newtonapf.solver.newton._SMALL`: the compiled spectral rule's joint limit."""
 
 
 @njit(cache=True, nogil=True)
@@ -157,6 +169,80 @@ def merge(first, second, cfg, mem):
 
 
 @njit(cache=True, nogil=True)
+def paper_start(q, g, h, rows, scale, lower, upper, has_limits, cfg, mem, par, dq):
+    """The joints blocked at a limit, then :func:`paper_direction` over the others."""
+    free = np.empty(q.shape[0], dtype=np.bool_)
+    free_joints(q, g, lower, upper, has_limits, free)
+    return paper_direction(g, h, rows, scale, free, cfg, mem, par, dq)
+
+
+@njit(cache=True, nogil=True)
+def paper_direction(g, h, rows, scale, free, cfg, mem, par, dq):
+    """:class:`~newtonapf.solver.policies.PaperStep`'s step ``alpha * normalised(d)`` into dq.
+
+    Newton's ``d`` is the spectral rule's (:func:`newtonapf.kernels.dls.dls_step`, with
+    the boost as its extra damping) over the free joints, the gradient methods' ``-g``;
+    ``normalised`` is ``d / |d|``, for momentum ``v <- beta v + d / |d|`` (its velocity
+    is updated in ``mem``). ``rows`` (K, nq) are the task rows B.
+
+    Returns:
+        ``(status, lambda)``: ``ACCEPTED`` when dq is a step to try, else ``NO_STEP``,
+        ``NUMERICAL`` or ``DECLINED`` (``mem`` then unchanged).
+    """
+    n = g.shape[0]
+    d = np.zeros(n)
+    lam = 0.0
+    method = int(cfg[tc.CFG_METHOD])
+    if method == tc.NEWTON:
+        idx = tc.free_index(free)
+        nfree = idx.shape[0]
+        anyg = False
+        for a in range(nfree):
+            anyg = anyg or g[idx[a]] != 0.0
+        if anyg:
+            if nfree > SPECTRAL_JOINTS:
+                return DECLINED, 0.0
+            hf = np.empty((nfree, nfree))
+            bf = np.empty((rows.shape[0], nfree))
+            gf = np.empty(nfree)
+            for a in range(nfree):
+                gf[a] = g[idx[a]]
+                for b in range(nfree):
+                    hf[a, b] = h[idx[a], idx[b]]
+                for r in range(rows.shape[0]):
+                    bf[r, a] = rows[r, idx[a]]
+            df = np.empty(nfree)
+            lam, _, _, ok = dls_step(hf, bf, gf, scale, cfg[tc.CFG_SHIFT], par[PAR_EPSILON],
+                                     par[PAR_LAMBDA_MAX], cfg[tc.CFG_FLOOR], mem[0] * scale,
+                                     True, df)
+            if not ok:
+                return DECLINED, 0.0
+            tc.spread(idx, df, d, g, free, True)
+    else:
+        tc.spread(tc.idx_none(), d, d, g, free, False)
+    norm = np.sqrt(np.dot(d, d))
+    if norm > 0.0:
+        for i in range(n):
+            d[i] = d[i] / norm
+    if method == tc.MOMENTUM:
+        if mem[1] > 0.0:
+            for i in range(n):
+                d[i] = cfg[tc.CFG_BETA] * mem[2 + i] + d[i]
+        mem[1] = 1.0
+        for i in range(n):
+            mem[2 + i] = d[i]
+    alpha = par[PAR_ALPHA]
+    step = False
+    for i in range(n):
+        dq[i] = alpha * d[i]
+        step = step or dq[i] != 0.0
+    for i in range(n):
+        if not np.isfinite(dq[i]):
+            return NUMERICAL, lam
+    return (ACCEPTED if step else NO_STEP), lam
+
+
+@njit(cache=True, nogil=True)
 def finite(g, h):
     """Whether every entry of g (nq,) and h (nq, nq) or (0, 0) is finite."""
     for a in range(g.shape[0]):
@@ -173,11 +259,13 @@ def warm_up(kernel, ev) -> None:
     """Compile (or load) a problem kernel's fused iteration: its ``iterate`` on ``ev``.
 
     Newton and momentum (with a velocity, so that the retry runs) are stepped once each
-    with a tiny budget; every branch of the kernel is compiled by the first call.
+    under both policies with a tiny budget; every branch is compiled by the first call.
     """
     for method in (tc.NEWTON, tc.MOMENTUM):
         cfg = np.zeros(tc.CFG_SIZE)
         cfg[tc.CFG_METHOD], cfg[tc.CFG_SHIFT], cfg[tc.CFG_BETA] = method, 2.0, 0.5
         mem = np.zeros(kernel.nq + 2)
         mem[1] = 1.0
-        kernel.iterate(ev, cfg, mem, np.array([0.1, 2.0, 1.0, 4.0]))
+        for policy in (0.0, 1.0):
+            par = np.array([0.1, 2.0, 1.0, 4.0, 0.02, 0.1, 0.2])
+            kernel.iterate(ev, cfg, mem, par, policy > 0.0)

@@ -1,8 +1,9 @@
-"""One safeguarded planning iteration of a planar chain in one njit call.
+"""One planning iteration of a planar chain in one njit call.
 
-:func:`safeguarded` is :meth:`newtonapf.solver.policies.SafeguardedStep.step` with the
-model before it and the evaluation at the accepted end after it, on the packed arrays
-of :class:`~newtonapf.kernels.planar_problem.PlanarKernel` (see
+:func:`step` is :meth:`newtonapf.solver.policies.SafeguardedStep.step` (or
+:meth:`~newtonapf.solver.policies.PaperStep.step`) with the model before it and the
+evaluation at the accepted end after it, on the packed arrays of
+:class:`~newtonapf.kernels.planar_problem.PlanarKernel` (see
 :mod:`newtonapf.kernels.planar` for their layout and :mod:`newtonapf.kernels.iteration`
 for ``cfg``, ``mem`` and ``par``). Every trial is checked by the same conservative
 advancement (:func:`newtonapf.kernels.planar.step_check`) and its end evaluated by the
@@ -27,6 +28,22 @@ def _none(n):
 
 
 @njit(cache=True, nogil=True)
+def _checked(q0, trial, q_end, max_evals, joints0, links0, self0, chain, base, cum, obst,
+             pairs, fkind, fpar, flim, sc):
+    """The continuous check of ``trial`` and, when clear, the evaluation at its end.
+
+    Returns:
+        (whether the step is safe, its end's evaluation or :func:`_none`).
+    """
+    clear, _ = kp.step_check(q0, trial, max_evals, joints0, links0, self0, chain, base, cum,
+                             obst, pairs, sc)
+    if not clear:
+        return False, _none(q0.shape[0])
+    end = kp.evaluate(q_end, True, chain, base, obst, pairs, fkind, fpar, flim, sc)
+    return end[7] > 0.0 and np.isfinite(end[8]), end
+
+
+@njit(cache=True, nogil=True)
 def _halvings(q0, d, cfg, par, joints0, links0, self0, u0, chain, base, cum, obst, pairs,
               fkind, fpar, flim, sc, trial, q_end):
     """The first halving that is safe and lowers u (``SafeguardedStep._halvings``).
@@ -45,14 +62,10 @@ def _halvings(q0, d, cfg, par, joints0, links0, self0, u0, chain, base, cum, obs
         for cut in range(lo, hi + 1):
             it.halving(q0, d, cut, chain[2], chain[3], has_limits, trial, q_end)
             checks += 1
-            clear, _ = kp.step_check(q0, trial, max_evals, joints0, links0, self0, chain, base,
-                                     cum, obst, pairs, sc)
-            ok = False
-            if clear:
-                end = kp.evaluate(q_end, True, chain, base, obst, pairs, fkind, fpar, flim, sc)
-                ok = end[7] > 0.0 and np.isfinite(end[8])
-                if ok and end[8] < u0:
-                    return True, cut, safety, checks, end
+            ok, end = _checked(q0, trial, q_end, max_evals, joints0, links0, self0, chain,
+                               base, cum, obst, pairs, fkind, fpar, flim, sc)
+            if ok and end[8] < u0:
+                return True, cut, safety, checks, end
             safety += not ok
     return False, last, safety, checks, _none(q0.shape[0])
 
@@ -78,9 +91,35 @@ def _try(q0, g, h, scale, joints0, links0, self0, u0, chain, base, cum, obst, pa
 
 
 @njit(cache=True, nogil=True)
-def safeguarded(q0, joints0, orho0, srho0, links0, self0, u0, nrows0, chain, base, cum, obst,
-                pairs, fkind, fpar, flim, sc, cfg, mem, par):
+def _paper(q0, g, h, rows, scale, joints0, links0, self0, chain, base, cum, obst, pairs,
+           fkind, fpar, flim, sc, cfg, mem, par, trial, q_end):
+    """``PaperStep.step``: (status, halvings, safety cuts, checks, lambda, end)."""
+    n = q0.shape[0]
+    has_limits = sc[kp.HAS_LIMITS] > 0.0
+    dq = np.empty(n)
+    status, lam = it.paper_start(q0, g, h, rows, scale, chain[2], chain[3], has_limits, cfg,
+                                 mem, par, dq)
+    if status != it.ACCEPTED:
+        return status, 0, 0, 0, lam, _none(n)
+    max_cuts = int(par[it.PAR_MAX_CUTS])
+    for cut in range(max_cuts + 1):
+        it.halving(q0, dq, cut, chain[2], chain[3], has_limits, trial, q_end)
+        ok, end = _checked(q0, trial, q_end, int(par[it.PAR_MAX_EVALS]), joints0, links0,
+                           self0, chain, base, cum, obst, pairs, fkind, fpar, flim, sc)
+        if ok:
+            return it.ACCEPTED, cut, cut, cut + 1, lam, end
+    it.forget(cfg, mem)
+    return it.REFUSED, max_cuts, max_cuts, max_cuts + 1, lam, _none(n)
+
+
+@njit(cache=True, nogil=True)
+def step(q0, joints0, orho0, srho0, links0, self0, u0, nrows0, chain, base, cum, obst, pairs,
+         fkind, fpar, flim, sc, cfg, mem, par, paper):
     """One iteration from an evaluated configuration: model, direction, halvings, end.
+
+    Under the safeguarded policy, or with ``paper`` under the paper's
+    (:class:`~newtonapf.solver.policies.PaperStep`: a fixed step along the normalised
+    direction, halved only for safety; ``DECLINED`` then leaves everything unchanged).
 
     The start is given by its configuration ``q0`` (nq,) [rad], joint positions
     ``joints0`` (N + 1, 2) [m], link/circle distances ``orho0`` (N, M) and self-pair
@@ -101,14 +140,22 @@ def safeguarded(q0, joints0, orho0, srho0, links0, self0, u0, nrows0, chain, bas
         accepted).
     """
     n = q0.shape[0]
-    newton = int(cfg[tc.CFG_METHOD]) == tc.NEWTON
-    none = np.empty((0, n))
-    value, g, h, scale = kp.model_rows(q0, joints0, orho0, srho0, newton, False, none, none,
-                                       chain, obst, pairs, fkind, fpar, flim, sc)
+    rows_too = paper and int(cfg[tc.CFG_METHOD]) == tc.NEWTON  # the spectral rule's B
+    k = nrows0 if rows_too else 0
+    rows = np.zeros((k, n))
+    drows = np.zeros((k, n))
+    value, g, h, scale = kp.model_rows(q0, joints0, orho0, srho0,
+                                       int(cfg[tc.CFG_METHOD]) == tc.NEWTON, rows_too, rows,
+                                       drows, chain, obst, pairs, fkind, fpar, flim, sc)
     trial = np.zeros(n)
     q_end = q0.copy()
     if not it.finite(g, h):
         return it.NUMERICAL, 0, 0, 0, 0.0, value, g, scale, trial, q_end, _none(n)
+    if paper:
+        status, cut, safety, checks, lam, end = _paper(
+            q0, g, h, rows, scale, joints0, links0, self0, chain, base, cum, obst, pairs,
+            fkind, fpar, flim, sc, cfg, mem, par, trial, q_end)
+        return status, cut, safety, checks, lam, value, g, scale, trial, q_end, end
     status, cut, safety, checks, lam, end = _try(
         q0, g, h, scale, joints0, links0, self0, u0, chain, base, cum, obst, pairs, fkind,
         fpar, flim, sc, cfg, mem, par, trial, q_end)
@@ -124,4 +171,4 @@ def safeguarded(q0, joints0, orho0, srho0, links0, self0, u0, nrows0, chain, bas
 
 def kernels() -> list:
     """The njit functions of this module (for the compile notice)."""
-    return [safeguarded]
+    return [step]

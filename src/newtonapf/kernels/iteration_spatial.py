@@ -1,6 +1,6 @@
-"""One safeguarded planning iteration of a serial spatial arm in one njit call.
+"""One planning iteration of a serial spatial arm in one njit call.
 
-:func:`safeguarded` is :mod:`newtonapf.kernels.iteration_planar`'s iteration for the
+:func:`step` is :mod:`newtonapf.kernels.iteration_planar`'s iteration for the
 arms of :class:`~newtonapf.kernels.spatial_problem.SpatialKernel`: the same
 orchestration (model, direction, halvings, the retry without momentum's memory), with
 the spatial model, step check (:func:`newtonapf.kernels.spatial.step_check`) and
@@ -34,6 +34,25 @@ def _none():
 
 
 @njit(cache=True, nogil=True)
+def _checked(q0, trial, q_end, start, arm, max_evals):
+    """The continuous check of ``trial`` and, when clear, the evaluation at its end.
+
+    Returns:
+        (whether the step is safe, its end's evaluation or :func:`_none`).
+    """
+    org0, axes0, seg_a0, seg_b0, links0, self0, _ = start
+    (jp, jax, caps, capj, eep, lim, obst, hull, pairs, fkind, fpar, flim, sc, reach, after,
+     support) = arm
+    if not ks.step_check(q0, trial, max_evals, org0, axes0, seg_a0, seg_b0, links0, self0,
+                         jp, jax, caps, capj, eep, lim, obst, hull, pairs, sc, reach, after,
+                         support)[0]:
+        return False, _none()
+    end = ks.evaluate(q_end, True, jp, jax, caps, capj, eep, lim, obst, hull, pairs, fkind,
+                      fpar, flim, sc)
+    return end[MINIMUM] > 0.0 and np.isfinite(end[VALUE]), end
+
+
+@njit(cache=True, nogil=True)
 def _halvings(q0, d, cfg, par, start, arm, trial, q_end):
     """The first halving that is safe and lowers u (``SafeguardedStep._halvings``).
 
@@ -43,9 +62,7 @@ def _halvings(q0, d, cfg, par, start, arm, trial, q_end):
     Returns:
         (found, halving, safety cuts, checks, the end's evaluation or :func:`_none`).
     """
-    org0, axes0, seg_a0, seg_b0, links0, self0, u0 = start
-    (jp, jax, caps, capj, eep, lim, obst, hull, pairs, fkind, fpar, flim, sc, reach, after,
-     support) = arm
+    lim, sc = arm[5], arm[12]
     max_evals = int(par[it.PAR_MAX_EVALS])
     limited = sc[ks.SC_HAS_LIMITS] > 0.0
     first, last = it.schedule(cfg, par)
@@ -54,16 +71,10 @@ def _halvings(q0, d, cfg, par, start, arm, trial, q_end):
         for cut in range(lo, hi + 1):
             it.halving(q0, d, cut, lim[0], lim[1], limited, trial, q_end)
             checks += 1
-            if ks.step_check(q0, trial, max_evals, org0, axes0, seg_a0, seg_b0, links0, self0,
-                             jp, jax, caps, capj, eep, lim, obst, hull, pairs, sc, reach,
-                             after, support)[0]:
-                end = ks.evaluate(q_end, True, jp, jax, caps, capj, eep, lim, obst, hull,
-                                  pairs, fkind, fpar, flim, sc)
-                if end[MINIMUM] > 0.0 and np.isfinite(end[VALUE]):
-                    if end[VALUE] < u0:
-                        return True, cut, safety, checks, end
-                    continue
-            safety += 1
+            ok, end = _checked(q0, trial, q_end, start, arm, max_evals)
+            if ok and end[VALUE] < start[6]:
+                return True, cut, safety, checks, end
+            safety += not ok
     return False, last, safety, checks, _none()
 
 
@@ -86,35 +97,61 @@ def _try(q0, g, h, scale, start, arm, cfg, mem, par, trial, q_end):
 
 
 @njit(cache=True, nogil=True)
-def safeguarded(q0, org0, axes0, seg_a0, seg_b0, ee0, orho0, srho0, links0, self0, u0, arm,
-                cfg, mem, par):
+def _paper(q0, g, h, rows, scale, start, arm, cfg, mem, par, trial, q_end):
+    """``PaperStep.step``: (status, halvings, safety cuts, checks, lambda, end)."""
+    lim, sc = arm[5], arm[12]
+    limited = sc[ks.SC_HAS_LIMITS] > 0.0
+    dq = np.empty(q0.shape[0])
+    status, lam = it.paper_start(q0, g, h, rows, scale, lim[0], lim[1], limited, cfg, mem,
+                                 par, dq)
+    if status != it.ACCEPTED:
+        return status, 0, 0, 0, lam, _none()
+    max_cuts = int(par[it.PAR_MAX_CUTS])
+    for cut in range(max_cuts + 1):
+        it.halving(q0, dq, cut, lim[0], lim[1], limited, trial, q_end)
+        ok, end = _checked(q0, trial, q_end, start, arm, int(par[it.PAR_MAX_EVALS]))
+        if ok:
+            return it.ACCEPTED, cut, cut, cut + 1, lam, end
+    it.forget(cfg, mem)
+    return it.REFUSED, max_cuts, max_cuts, max_cuts + 1, lam, _none()
+
+
+@njit(cache=True, nogil=True)
+def step(q0, org0, axes0, seg_a0, seg_b0, ee0, orho0, srho0, links0, self0, u0, nrows0, arm,
+         cfg, mem, par, paper):
     """One iteration from an evaluated configuration: model, direction, halvings, end.
 
     The start is given by its configuration ``q0`` (nq,) [rad], the kernel's state
     arrays ``org0``, ``axes0`` (nq, 3), ``seg_a0``, ``seg_b0`` (L, 3), ``ee0`` (12,),
     its link/obstacle and self-pair distances ``orho0`` (L, M), ``srho0`` (P,) [m], its
-    per-link and self-pair clearances ``links0`` (L,), ``self0`` (P,) [m] and its
-    potential ``u0`` [J]; ``mem`` and ``par`` are updated as the Python direction and
-    policy update theirs.
+    per-link and self-pair clearances ``links0`` (L,), ``self0`` (P,) [m], its
+    potential ``u0`` [J] and model rows ``nrows0``; ``mem`` and ``par`` are updated as
+    the Python direction and policy update theirs; ``paper`` picks the paper policy.
 
     Returns:
         ``(status, halvings, safety_cuts, checks, lambda, value, g, scale, dq, q_end,
-        end)``, as :func:`newtonapf.kernels.iteration_planar.safeguarded`'s, ``end``
-        being :func:`newtonapf.kernels.spatial.evaluate`'s tuple.
+        end)``, as :func:`newtonapf.kernels.iteration_planar.step`'s, ``end`` being
+        :func:`newtonapf.kernels.spatial.evaluate`'s tuple.
     """
     n = q0.shape[0]
-    (jp, jax, caps, capj, eep, lim, obst, hull, pairs, fkind, fpar, flim, sc, reach, after,
-     support) = arm
+    caps, capj, obst, hull, pairs = arm[2], arm[3], arm[6], arm[7], arm[8]
+    fkind, fpar, flim, sc = arm[9], arm[10], arm[11], arm[12]
     newton = int(cfg[tc.CFG_METHOD]) == tc.NEWTON
-    none = np.empty((0, n))
+    rows_too = paper and newton  # the spectral rule's B
+    rows = np.zeros((nrows0 if rows_too else 0, n))
+    drows = np.zeros_like(rows)
     value, g, h, scale = ks.model_rows(q0, org0, axes0, seg_a0, seg_b0, ee0, orho0, srho0,
-                                       newton, False, none, none, caps, capj, obst, hull,
+                                       newton, rows_too, rows, drows, caps, capj, obst, hull,
                                        pairs, fkind, fpar, flim, sc)
     trial = np.zeros(n)
     q_end = q0.copy()
     if not it.finite(g, h):
         return it.NUMERICAL, 0, 0, 0, 0.0, value, g, scale, trial, q_end, _none()
     start = (org0, axes0, seg_a0, seg_b0, links0, self0, u0)
+    if paper:
+        status, cut, safety, checks, lam, end = _paper(q0, g, h, rows, scale, start, arm, cfg,
+                                                       mem, par, trial, q_end)
+        return status, cut, safety, checks, lam, value, g, scale, trial, q_end, end
     status, cut, safety, checks, lam, end = _try(q0, g, h, scale, start, arm, cfg, mem, par,
                                                  trial, q_end)
     if it.retry(status, cfg, mem):  # momentum's memory spoiled it: once more without
@@ -127,4 +164,4 @@ def safeguarded(q0, org0, axes0, seg_a0, seg_b0, ee0, orho0, srho0, links0, self
 
 def kernels() -> list:
     """The njit functions of this module (for the compile notice)."""
-    return [safeguarded]
+    return [step]

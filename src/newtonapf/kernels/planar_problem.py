@@ -185,7 +185,7 @@ class PlanarKernel:
     def kernels(self) -> list:
         """The njit functions this evaluator calls (for the compile notice)."""
         return [kp.evaluate, kp.model, kp.step_check, kv.planar_state, kv.planar_motion,
-                kip.safeguarded]
+                kip.step]
 
     def warm_up(self) -> None:
         """Compile (or load) every kernel now, so no run ever times a compilation."""
@@ -232,8 +232,9 @@ class PlanarKernel:
         return Model(float(value), g, rows, drows, None, float(scale),
                      h if hessian else None)
 
-    def iterate(self, ev, cfg: np.ndarray, mem: np.ndarray, par: np.ndarray) -> tuple:
-        """One safeguarded iteration from ``ev`` in one kernel call.
+    def iterate(self, ev, cfg: np.ndarray, mem: np.ndarray, par: np.ndarray,
+                paper: bool = False) -> tuple:
+        """One safeguarded (or, with ``paper``, paper-step) iteration from ``ev`` in one call.
 
         See :mod:`newtonapf.kernels.iteration_planar`.
 
@@ -253,11 +254,11 @@ class PlanarKernel:
             start = self.evaluate(st.q, False)
             st = start.state
         c = start.clearance
-        status, cut, safety, checks, lam, value, g, scale, dq, q_end, end = kip.safeguarded(
+        status, cut, safety, checks, lam, value, g, scale, dq, q_end, end = kip.step(
             st.kernel_q, st.kernel_joints, st.kernel_orho, st.kernel_srho, c.links,
             c.self_pairs, float(ev.value), int(st.kernel_rows), self.chain, self.base,
             self.cum, self.obst, self.pairs, self.fkind, self.fpar, self.flim, self.sc, cfg,
-            mem, par,
+            mem, par, paper,
         )
         model = LazyModel(float(value), g, float(scale),
                           lambda: self.model(start, bool(cfg[tc.CFG_METHOD] == tc.NEWTON)))

@@ -231,7 +231,7 @@ class SpatialKernel:
     def kernels(self) -> list:
         """The njit functions this evaluator calls (for the compile notice)."""
         return [ks.evaluate, ks.model, ks.step_check, kv.spatial_state, kv.spatial_motion,
-                kis.safeguarded]
+                kis.step]
 
     def warm_up(self) -> None:
         """Compile (or load) every kernel now, so no run ever times a compilation."""
@@ -287,8 +287,9 @@ class SpatialKernel:
         )
         return Model(float(value), g, rows, drows, None, float(scale), h if hessian else None)
 
-    def iterate(self, ev, cfg: np.ndarray, mem: np.ndarray, par: np.ndarray) -> tuple:
-        """One safeguarded iteration from ``ev`` in one kernel call.
+    def iterate(self, ev, cfg: np.ndarray, mem: np.ndarray, par: np.ndarray,
+                paper: bool = False) -> tuple:
+        """One safeguarded (or, with ``paper``, paper-step) iteration from ``ev`` in one call.
 
         See :mod:`newtonapf.kernels.iteration_spatial` and
         :meth:`newtonapf.kernels.planar_problem.PlanarKernel.iterate`, whose returns
@@ -301,11 +302,11 @@ class SpatialKernel:
         arm = (self.jp, self.jax, self.caps, self.capj, self.eep, self.lim, self.obst,
                self.hull, self.pairs, self.fkind, self.fpar, self.flim, self.sc, self.reach,
                self.after, self.support)
-        status, cut, safety, checks, lam, value, g, scale, dq, q_end, end = kis.safeguarded(
-            st.kernel_q, st.kernel_org, st.kernel_axes, st.kernel_seg_a, st.kernel_seg_b,
-            st.kernel_ee, st.kernel_orho, st.kernel_srho, c.links, c.self_pairs,
-            float(ev.value), arm, cfg, mem, par,
-        )
+        head = (st.kernel_q, st.kernel_org, st.kernel_axes, st.kernel_seg_a, st.kernel_seg_b,
+                st.kernel_ee, st.kernel_orho, st.kernel_srho, c.links, c.self_pairs,
+                float(ev.value))
+        status, cut, safety, checks, lam, value, g, scale, dq, q_end, end = kis.step(
+            *head, int(st.kernel_rows), arm, cfg, mem, par, paper)
         model = LazyModel(float(value), g, float(scale),
                           lambda: self.model(start, bool(cfg[tc.CFG_METHOD] == tc.NEWTON)))
         taken = self._evaluation(q_end, end) if status == ki.ACCEPTED else None

@@ -175,6 +175,40 @@ def held(q, g, room_lo, room_hi):
 
 
 @njit(cache=True, nogil=True)
+def free_index(free):
+    """(F,) int64 the indices of the ``free`` (nq,) joints, in order."""
+    nfree = 0
+    for i in range(free.shape[0]):
+        if free[i]:
+            nfree += 1
+    idx = np.empty(nfree, dtype=np.int64)
+    c = 0
+    for i in range(free.shape[0]):
+        if free[i]:
+            idx[c] = i
+            c += 1
+    return idx
+
+
+@njit(cache=True, nogil=True)
+def idx_none():
+    """An empty index (for :func:`spread` of the gradient methods)."""
+    return np.empty(0, dtype=np.int64)
+
+
+@njit(cache=True, nogil=True)
+def spread(idx, values, d, g, free, newton):
+    """Newton's ``values`` (F,) into ``d`` at ``idx``; the gradient methods' ``-g`` on ``free``."""
+    if newton:
+        for a in range(idx.shape[0]):
+            d[idx[a]] = values[a]
+        return
+    for i in range(d.shape[0]):
+        if free[i]:
+            d[i] = -g[i]
+
+
+@njit(cache=True, nogil=True)
 def solve_free(g, h, scale, free, cfg, mem, d):
     """The method's raw direction over the joints ``free`` into ``d`` (0 elsewhere).
 
@@ -187,20 +221,11 @@ def solve_free(g, h, scale, free, cfg, mem, d):
         ``(ok, lambda)``: ok is False on a numerical failure (a non-finite H or g);
         lambda is Newton's damping (0 for the gradient methods and for a zero g).
     """
-    n = g.shape[0]
     d[:] = 0.0
     lam = 0.0
     if int(cfg[CFG_METHOD]) == NEWTON:
-        nfree = 0
-        for i in range(n):
-            if free[i]:
-                nfree += 1
-        idx = np.empty(nfree, dtype=np.int64)
-        c = 0
-        for i in range(n):
-            if free[i]:
-                idx[c] = i
-                c += 1
+        idx = free_index(free)
+        nfree = idx.shape[0]
         gf = np.empty(nfree)
         hf = np.empty((nfree, nfree))
         anyg = False
@@ -216,12 +241,9 @@ def solve_free(g, h, scale, free, cfg, mem, d):
             lam, _, _, _, ok = safeguarded_step(hf, gf, lam0, cfg[CFG_SHIFT], df)
             if not ok:
                 return False, lam
-            for a in range(nfree):
-                d[idx[a]] = df[a]
+            spread(idx, df, d, g, free, True)
     else:
-        for i in range(n):
-            if free[i]:
-                d[i] = -g[i]
+        spread(idx_none(), d, d, g, free, False)
     return True, lam
 
 

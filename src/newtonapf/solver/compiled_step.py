@@ -1,13 +1,14 @@
-"""The safeguarded step in one compiled call, when the problem's kernels can take it.
+"""A planning step in one compiled call, when the problem's kernels can take it.
 
-:func:`fused_step` is :meth:`newtonapf.solver.policies.SafeguardedStep.step` with the
-model before it, run by the problem's kernel (``iterate``, see
-:mod:`newtonapf.kernels.iteration`) instead of from Python: the same direction, the same
-blocked joints, cap, halvings and continuous check, the same memories (Newton's
-Levenberg-Marquardt boost, momentum's velocity, the policy's last halving), read from
-the Python objects before the call and written back after it. The NumPy reference path
-and problems without such a kernel keep the Python iteration; so does Newton under the
-paper's damping rule (its spectrum is the paper policy's).
+:func:`fused_step` is :meth:`newtonapf.solver.policies.SafeguardedStep.step` (or
+:meth:`~newtonapf.solver.policies.PaperStep.step`) with the model before it, run by the
+problem's kernel (``iterate``, see :mod:`newtonapf.kernels.iteration`) instead of from
+Python: the same direction, the same blocked joints, cap, halvings and continuous
+check, the same memories (Newton's Levenberg-Marquardt boost, momentum's velocity, the
+safeguarded policy's last halving), read from the Python objects before the call and
+written back after it. The NumPy reference path and problems without such a kernel keep
+the Python iteration; so does Newton with the other policy's damping rule, and the
+paper policy's Newton above 32 free joints (its spectrum is then NumPy's).
 """
 
 from __future__ import annotations
@@ -30,8 +31,13 @@ ENABLED = True
 _CODES = {NewtonDirection: tc.NEWTON, GradientDirection: tc.GD, MomentumDirection: tc.MOMENTUM}
 
 
-def _configuration(direction: Direction) -> np.ndarray | None:
-    """The kernel's ``cfg`` of ``direction``, or None when the kernel cannot take it."""
+def _configuration(direction: Direction, paper: bool) -> np.ndarray | None:
+    """The kernel's ``cfg`` of ``direction``, or None when the kernel cannot take it.
+
+    Newton's damping rule must be the policy's own kind: the definiteness rule
+    (``lambda_max = 0``) under the safeguarded policy, the spectral rule under the
+    paper's.
+    """
     code = _CODES.get(type(direction))
     if code is None:
         return None
@@ -39,7 +45,7 @@ def _configuration(direction: Direction) -> np.ndarray | None:
     cfg[tc.CFG_METHOD] = code
     if code == tc.NEWTON:
         damping = direction.damping
-        if damping.lambda_max != 0.0:  # the spectral rule: not in the fused iteration
+        if (damping.lambda_max != 0.0) != paper:
             return None
         cfg[tc.CFG_SHIFT], cfg[tc.CFG_FLOOR] = damping.shift, damping.floor
     elif code == tc.MOMENTUM:
@@ -70,11 +76,12 @@ def fused_step(policy, problem: Problem, ev: Evaluation, direction: Direction):
     """One safeguarded step in one kernel call, or None when it cannot run fused.
 
     Args:
-        policy: The :class:`~newtonapf.solver.policies.SafeguardedStep`; its ``level``
-            is read and updated.
+        policy: The :class:`~newtonapf.solver.policies.SafeguardedStep` (its ``level``
+            is read and updated) or :class:`~newtonapf.solver.policies.PaperStep`.
         problem: The problem; its kernel must have ``iterate``.
         ev: Evaluation at the current configuration (must be safe).
-        direction: Newton (with ``lambda_max = 0``), gradient descent or momentum.
+        direction: Newton (with the policy's kind of damping), gradient descent or
+            momentum.
 
     Returns:
         ``(accepted, end, dq, damping, cuts, safety_cuts, model, checks)``, the fields of
@@ -87,15 +94,27 @@ def fused_step(policy, problem: Problem, ev: Evaluation, direction: Direction):
     iterate = getattr(getattr(problem, "_kernel", None), "iterate", None)
     if not ENABLED or iterate is None:
         return None
-    cfg = _configuration(direction)
+    paper = policy.name == "paper"
+    cfg = _configuration(direction, paper)
     if cfg is None:
         return None
     nq = problem.nq
     mem = _memory(direction, nq)
-    par = np.array([policy.max_step, policy.max_cuts, policy.level, 64.0])
-    status, cut, safety, checks, lam, model, dq, end = iterate(ev, cfg, mem, par)
+    par = np.zeros(ki.PAR_SIZE)
+    par[ki.PAR_MAX_CUTS], par[ki.PAR_MAX_EVALS] = policy.max_cuts, 64.0
+    if paper:
+        par[ki.PAR_ALPHA] = policy.alpha
+        if isinstance(direction, NewtonDirection):
+            par[ki.PAR_EPSILON] = direction.damping.epsilon
+            par[ki.PAR_LAMBDA_MAX] = direction.damping.lambda_max
+    else:
+        par[ki.PAR_MAX_STEP], par[ki.PAR_LEVEL] = policy.max_step, policy.level
+    status, cut, safety, checks, lam, model, dq, end = iterate(ev, cfg, mem, par, paper)
+    if status == ki.DECLINED:  # nothing changed: the Python iteration decides
+        return None
     _remember(direction, mem)
-    policy.level = int(par[ki.PAR_LEVEL])
+    if not paper:
+        policy.level = int(par[ki.PAR_LEVEL])
     if status == ki.NUMERICAL:
         raise FloatingPointError("the gradient or the Hessian is not finite")
     if status != ki.ACCEPTED:

@@ -132,6 +132,13 @@ class PaperStep(StepPolicy):
         self.alpha = alpha
         self.max_cuts = max_cuts
 
+    def fused(
+        self, problem: Problem, ev: Evaluation, direction: Direction
+    ) -> StepOutcome | None:
+        """See :meth:`StepPolicy.fused`: :func:`newtonapf.solver.compiled_step.fused_step`."""
+        out = fused_step(self, problem, ev, direction)
+        return None if out is None else StepOutcome(*out)
+
     def step(
         self, problem: Problem, ev: Evaluation, model: Model, direction: Direction
     ) -> StepOutcome:
