@@ -24,6 +24,7 @@ import newtonapf.problem
 from newtonapf.cli import EXIT_SIGINT, EXIT_SIGTERM, main
 from newtonapf.progress import TerminalProgress, wants_progress
 from newtonapf.scene import load_scene, scene_from_dict
+from newtonapf.solver import compiled_step
 from newtonapf.solver.run import ProgressReport
 from test_cli import assert_one_line_error, write_scene
 from test_scene import ROOT, TEST2
@@ -189,6 +190,34 @@ def test_a_numerical_failure_exits_1_and_keeps_the_run(
         return m
 
     monkeypatch.setattr(newtonapf.problem.Problem, "model", failing)
+    # The Python iteration, where Problem.model is called (the fused one is below).
+    monkeypatch.setattr(compiled_step, "ENABLED", False)
+    _assert_numerical_error(tmp_path, capsys)
+
+
+def test_a_numerical_failure_in_the_fused_iteration_exits_1_and_keeps_the_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # After a few fused iterations the kernel is handed joint positions that are not
+    # finite, as a blown-up computation would leave them: its own gradient is then NaN.
+    from newtonapf.kernels.planar_problem import PlanarKernel
+
+    calls = {"n": 0}
+    iterate = PlanarKernel.iterate
+
+    def failing(self, ev, *args):
+        calls["n"] += 1
+        if calls["n"] > 6:
+            ev = self.evaluate(ev.state.q)  # a copy: the run's own record is untouched
+            ev.state.kernel_joints[:] = np.nan
+        return iterate(self, ev, *args)
+
+    monkeypatch.setattr(PlanarKernel, "iterate", failing)
+    _assert_numerical_error(tmp_path, capsys)
+    assert calls["n"] >= 7
+
+
+def _assert_numerical_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     traj, summ = tmp_path / "t.csv", tmp_path / "s.json"
     code = main(["plan", str(TEST2), "--step", "paper", "--out", str(traj), "--timing", "none",
                  "--json", str(summ)])
