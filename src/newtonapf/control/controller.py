@@ -469,8 +469,8 @@ class Controller:
         lo, hi = self._box(q)
         if self.filter is None:
             return np.clip(nominal, lo, hi)
-        self.filter.obstacle_margin = 0.0 if self.route_target is None else ROUTE_MARGIN
-        out = self.filter(ev, nominal, lo, hi)
+        margin = 0.0 if self.route_target is None else ROUTE_MARGIN
+        out = self.filter(ev, nominal, lo, hi, margin)
         if out.infeasible:
             self.infeasible_ticks += 1
         return out.target

@@ -119,17 +119,18 @@ class SafetyFilter:
         self.horizon = float(horizon)
         self.weights = 1.0 / self.vmax**2
         self._lam = np.zeros(0)
-        self.obstacle_margin = 0.0
-        """Clearance [m] kept from the obstacles' zones: :data:`ROUTE_MARGIN` while the
-        controller follows a route of its fallback, else 0 (set by the controller)."""
         self.forecast: dict[int, np.ndarray] = {}
         """Obstacle index -> (K, d) its reference point at K instants from now to
         ``now + horizon``: its known motion (a scene's ``path``). Obstacles not in it are
         predicted at constant velocity."""
 
     def __call__(self, ev: Evaluation, nominal: np.ndarray, lo: np.ndarray,
-                 hi: np.ndarray) -> FilterResult:
-        """Filter ``nominal`` (nq,) [rad/s] at the evaluation ``ev``, within ``[lo, hi]``."""
+                 hi: np.ndarray, obstacle_margin: float = 0.0) -> FilterResult:
+        """Filter ``nominal`` (nq,) [rad/s] at the evaluation ``ev``, within ``[lo, hi]``.
+
+        ``obstacle_margin`` [m] is the clearance the obstacle rows keep from their zones
+        (:data:`ROUTE_MARGIN` while the controller follows a route, else 0).
+        """
         problem = self.problem
         world = problem.world
         state = ev.state
@@ -139,7 +140,8 @@ class SafetyFilter:
         hard = 0
         c = prox.obstacle
         if len(c):
-            a, b = self._pair_rows(state, c, problem.rho0, v_obs[c.obstacle])
+            a, b = self._pair_rows(state, c, problem.rho0, v_obs[c.obstacle],
+                                   obstacle_margin)
             rows.append(a)
             bounds.append(b)
             hard += a.shape[0]
@@ -186,13 +188,12 @@ class SafetyFilter:
         lam = self._lam if self._lam.shape[0] == m else np.zeros(m)
         return lam.copy()
 
-    def _pair_rows(self, state, c: Contacts, rho0: float,
-                   v_obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Barrier rows ``n^T J v >= n . v_obs - gamma (rho - rho0)`` of obstacle contacts."""
+    def _pair_rows(self, state, c: Contacts, rho0: float, v_obs: np.ndarray,
+                   margin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Rows ``n^T J v >= n . v_obs - gamma (rho - rho0 - margin)`` of obstacle contacts."""
         jac = state.point_jacobians(c.link, c.point)
         a = np.einsum("mk,mkn->mn", c.normal, jac)
-        b = np.einsum("mk,mk->m", c.normal, v_obs) - self.gamma * (
-            c.rho - rho0 - self.obstacle_margin)
+        b = np.einsum("mk,mk->m", c.normal, v_obs) - self.gamma * (c.rho - rho0 - margin)
         return a, b
 
     def _sweep_rows(self, state, v_obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

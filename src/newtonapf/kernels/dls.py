@@ -1,7 +1,7 @@
 """The paper policy's damped-least-squares Newton step, compiled (issue 17 item 3).
 
 The rule is :class:`newtonapf.solver.newton.Damping` on the spectrum of H restricted to
-the span of the task rows, its dense form for up to ``_SMALL`` joints
+the span of the task rows, its dense form for up to :data:`DENSE_JOINTS` joints
 (:func:`newtonapf.solver.newton.newton_step` states it): one symmetric
 eigendecomposition ``H = V diag(w) V^T``; without the curvature term, the eigenvectors
 the task rows do not see (``|B v|`` below ``1e-10`` of the largest) are dropped; then
@@ -22,6 +22,10 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+DENSE_JOINTS = 32
+"""Up to this many joints the spectrum comes from one dense eigendecomposition (the
+reference's :func:`newtonapf.solver.newton.newton_step` and this kernel alike)."""
 
 RANK_TOL = 1e-10
 """Eigenvectors whose ``|B v|`` is below this fraction of the largest are dropped (the

@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 
 from newtonapf.kernels import tick_common as tc
-from newtonapf.kernels.dls import dls_step
+from newtonapf.kernels.dls import DENSE_JOINTS, dls_step
 
 (PAR_MAX_STEP, PAR_MAX_CUTS, PAR_LEVEL, PAR_MAX_EVALS, PAR_ALPHA, PAR_EPSILON,
  PAR_LAMBDA_MAX) = range(7)
@@ -35,11 +35,9 @@ PAR_SIZE = 7
 ACCEPTED, REFUSED, NO_STEP, NUMERICAL, DECLINED = range(5)
 """What a fused iteration did: a step taken; every halving refused; a zero direction;
 a non-finite gradient or Hessian (the run then ends with ``numerical_error``); declined,
-nothing changed (the paper policy's spectral rule above :data:`SPECTRAL_JOINTS` free
-joints, or where the compiled rule gives up: the Python iteration then decides)."""
-
-SPECTRAL_JOINTS = 32
-"""As :data:`newtonapf.solver.newton._SMALL`: the compiled spectral rule's joint limit."""
+nothing changed (the paper policy's spectral rule above
+:data:`~newtonapf.kernels.dls.DENSE_JOINTS` free joints, or where the compiled rule
+gives up: the Python iteration then decides)."""
 
 
 @njit(cache=True, nogil=True)
@@ -200,7 +198,7 @@ def paper_direction(g, h, rows, scale, free, cfg, mem, par, dq):
         for a in range(nfree):
             anyg = anyg or g[idx[a]] != 0.0
         if anyg:
-            if nfree > SPECTRAL_JOINTS:
+            if nfree > DENSE_JOINTS:
                 return DECLINED, 0.0
             hf = np.empty((nfree, nfree))
             bf = np.empty((rows.shape[0], nfree))
@@ -217,9 +215,9 @@ def paper_direction(g, h, rows, scale, free, cfg, mem, par, dq):
                                      True, df)
             if not ok:
                 return DECLINED, 0.0
-            tc.spread(idx, df, d, g, free, True)
+            tc.scatter(idx, df, d)
     else:
-        tc.spread(tc.idx_none(), d, d, g, free, False)
+        tc.free_gradient(g, free, d)
     norm = np.sqrt(np.dot(d, d))
     if norm > 0.0:
         for i in range(n):

@@ -191,18 +191,15 @@ def free_index(free):
 
 
 @njit(cache=True, nogil=True)
-def idx_none():
-    """An empty index (for :func:`spread` of the gradient methods)."""
-    return np.empty(0, dtype=np.int64)
+def scatter(idx, values, d):
+    """``d[idx] = values``: a direction over the free joints (F,) into all of them."""
+    for a in range(idx.shape[0]):
+        d[idx[a]] = values[a]
 
 
 @njit(cache=True, nogil=True)
-def spread(idx, values, d, g, free, newton):
-    """Newton's ``values`` (F,) into ``d`` at ``idx``; the gradient methods' ``-g`` on ``free``."""
-    if newton:
-        for a in range(idx.shape[0]):
-            d[idx[a]] = values[a]
-        return
+def free_gradient(g, free, d):
+    """``d = -g`` on the ``free`` joints (the gradient methods' raw direction)."""
     for i in range(d.shape[0]):
         if free[i]:
             d[i] = -g[i]
@@ -241,9 +238,9 @@ def solve_free(g, h, scale, free, cfg, mem, d):
             lam, _, _, _, ok = safeguarded_step(hf, gf, lam0, cfg[CFG_SHIFT], df)
             if not ok:
                 return False, lam
-            spread(idx, df, d, g, free, True)
+            scatter(idx, df, d)
     else:
-        spread(idx_none(), d, d, g, free, False)
+        free_gradient(g, free, d)
     return True, lam
 
 

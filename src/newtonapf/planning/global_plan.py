@@ -221,17 +221,19 @@ def plan_path(
     q_start = route[0]
     checker = ConfigurationChecker(problem)
     lower, upper, unlimited = joint_box(problem, route)
-    rng = np.random.default_rng(np.random.SeedSequence([settings.seed, 0x60A1]))
     starts = start_indices(route)
-    goals = GoalSampler(problem, checker, settings, lower, upper, unlimited, route[starts], rng)
-    # The start-only rounds' own goals, seeded from the start as a plan from it alone
-    # would be (their random starts lie between it and uniform draws).
-    samplers = [goals]
-    if len(starts) > 1:
-        samplers.append(GoalSampler(
-            problem, checker, settings, lower, upper, unlimited, route[:1],
-            np.random.default_rng(np.random.SeedSequence([settings.seed, 0x60A1])),
-        ))
+
+    def sampler(rows: np.ndarray) -> GoalSampler:
+        """Goal configurations from random starts between ``rows`` and uniform draws.
+
+        Seeded as every plan's: a start-only round's as a plan from the start alone.
+        """
+        rng = np.random.default_rng(np.random.SeedSequence([settings.seed, 0x60A1]))
+        return GoalSampler(problem, checker, settings, lower, upper, unlimited, rows, rng)
+
+    # The route's sampler, and the start-only rounds' own, built at the first such round
+    # (most plans end in their first round).
+    samplers = [sampler(route[starts])]
     spacing = SPACING * settings.max_step
 
     def cancelled() -> bool:
@@ -260,20 +262,22 @@ def plan_path(
         want = min(GOALS_FIRST * 2**rounds, GOALS_MAX)
         rounds += 1
         # From the start alone every START_ONLY-th round (with a route to alternate).
-        alone = len(samplers) > 1 and rounds % START_ONLY == 0
-        roots, sampler = (starts[:1], samplers[1]) if alone else (starts, samplers[0])
+        alone = len(starts) > 1 and rounds % START_ONLY == 0
+        if alone and len(samplers) == 1:
+            samplers.append(sampler(route[:1]))
+        roots, goals = (starts[:1], samplers[1]) if alone else (starts, samplers[0])
         tries = 0
-        while len(sampler.goals) < want and tries < IK_TRIES * want and not ended():
-            sampler.attempt()
+        while len(goals.goals) < want and tries < IK_TRIES * want and not ended():
+            goals.attempt()
             tries += 1
-        if not sampler.goals:
+        if not goals.goals:
             if blocked_goal and sum(g.blocked for g in samplers) >= BLOCKED_GOAL and not any(
                     g.goals for g in samplers):
                 return done("no_path_found", rounds)
             continue
         # Nearest first: RRTConnect roots its goal tree at the goals in this order.
         last = route[roots[-1]]
-        order = sorted(sampler.goals, key=lambda g: float(np.linalg.norm(g - last)))
+        order = sorted(goals.goals, key=lambda g: float(np.linalg.norm(g - last)))
         found = query(
             checker, lower, upper, [route[i] for i in roots], order,
             settings.global_planner, settings.seed * 1024 + rounds, budget,

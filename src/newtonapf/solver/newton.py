@@ -98,7 +98,7 @@ from scipy.linalg import eigvalsh_tridiagonal, lapack, solve_triangular
 from newtonapf import kernels
 from newtonapf.assembly import Model
 from newtonapf.errors import InputError, UnknownNameError
-from newtonapf.kernels.dls import dls_step
+from newtonapf.kernels.dls import DENSE_JOINTS, dls_step
 from newtonapf.kernels.linalg import (
     FIRST_TRIAL,
     LANCZOS_STEPS,
@@ -187,7 +187,7 @@ _RANK_TOL = 1e-10
 taken as dependent (they carry no component of g)."""
 
 
-_SMALL = 32
+_SMALL = DENSE_JOINTS
 """Up to this many joints the spectrum comes from one dense eigendecomposition."""
 
 

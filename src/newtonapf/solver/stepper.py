@@ -4,7 +4,8 @@ A :class:`Stepper` holds a problem, a direction (with its memory) and a step pol
 :meth:`Stepper.step` builds the local model at the current evaluation, asks the policy
 for a safe step along the direction, and checks that nothing numerical went wrong.
 Where the policy can run fused (:meth:`~newtonapf.solver.policies.StepPolicy.fused`:
-the safeguarded policy on a compiled problem), model and step are one kernel call. The
+the safeguarded and paper policies on a compiled problem), model and step are one
+kernel call. The
 planner (:func:`newtonapf.solver.run.solve`) and the real-time controller both drive
 the same object, so the two cannot drift apart.
 """
