@@ -278,9 +278,10 @@ def test_bench_on_a_local_cluster_from_the_command_line(tmp_path: Path) -> None:
 
 
 def test_an_interrupted_sweep_keeps_its_rows_and_resumes(tmp_path: Path) -> None:
-    # Gradient descent under the paper's fixed step: each run takes its 2000 iterations
-    # (about half a second), so the interrupt lands while runs remain. (Under the
-    # safeguarded step the runs, since fused, ended before the signal.)
+    # Gradient descent under the paper's fixed step, on the NumPy reference path: each
+    # run takes up to its 2000 iterations at about a millisecond each, so the interrupt
+    # lands while runs remain. (On the compiled path, since the iteration was fused, the
+    # runs took 0.1 s and a loaded machine delivered the signal after the last.)
     path = _write(tmp_path, TOML + '\n[[variants]]\n"solver.method" = "gd"\n'
                                    '"solver.step" = "paper"\n'
                                    '"solver.max_iterations" = 2000\n')
@@ -288,7 +289,7 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes(tmp_path: Path) -> None
     cmd = [sys.executable, "-m", "newtonapf", "bench", str(path), "--workers", "1",
            "--out", str(out), "--quiet"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            cwd=tmp_path)
+                            cwd=tmp_path, env={**os.environ, "NEWTONAPF_KERNELS": "numpy"})
     journal = out / "runs.jsonl"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not (journal.exists() and journal.read_text()):
